@@ -1,0 +1,214 @@
+//! What one run simulates: a vehicle, where and how it travels, and what to report.
+
+use serde::{Deserialize, Serialize};
+
+use super::error::{finite, non_negative, positive, SimError};
+use super::excitation::ExcitationField;
+use super::vehicle::VehicleParams;
+
+/// Highest speed a scenario accepts [m/s] (144 km/h).
+pub const MAX_SPEED_M_S: f64 = 40.0;
+
+/// Where the vehicle's centre of gravity is when it starts.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Origin {
+    /// A chainage along the deck axis [m] (may lie off the deck, on the approach road).
+    ChainageM(f64),
+    /// A deck node, numbered from 1 at the lowest chainage (the paper's node numbers).
+    DeckNode(usize),
+}
+
+/// Direction of travel along the deck.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Travel {
+    /// Towards increasing chainage (the paper's case: from the bridge entry).
+    #[default]
+    IncreasingChainage,
+    /// Towards decreasing chainage.
+    DecreasingChainage,
+}
+
+impl Travel {
+    /// +1 or -1: the sign that maps the lane frame onto the deck axes.
+    pub fn sign(self) -> f64 {
+        match self {
+            Travel::IncreasingChainage => 1.0,
+            Travel::DecreasingChainage => -1.0,
+        }
+    }
+}
+
+/// The time window of the risk summary's headline measure.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", tag = "kind")]
+pub enum SummaryWindow {
+    /// From the time of the ground motion's peak acceleration to `duration_s` later
+    /// (the paper's window: PGA to PGA + 5 s).
+    AfterGroundPga {
+        /// Length of the window [s].
+        duration_s: f64,
+    },
+    /// A window in record time [s].
+    Explicit {
+        /// Start, record time [s].
+        start_s: f64,
+        /// End, record time [s].
+        end_s: f64,
+    },
+}
+
+impl Default for SummaryWindow {
+    fn default() -> Self {
+        SummaryWindow::AfterGroundPga { duration_s: 5.0 }
+    }
+}
+
+/// One vehicle run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Scenario {
+    /// The vehicle.
+    pub vehicle: VehicleParams,
+    /// Where its centre of gravity starts.
+    pub origin: Origin,
+    /// Constant intended speed, 0 (at rest) to 40 m/s.
+    pub speed_m_s: f64,
+    /// Direction of travel.
+    pub travel: Travel,
+    /// Lateral offset of the lane centre from the deck axis, +Y (left of increasing
+    /// chainage) [m].
+    pub lane_offset_m: f64,
+    /// Record time at which the vehicle is at its origin [s] (0: when shaking starts).
+    pub start_time_s: f64,
+    /// Length of the run [s]; `None` runs to the end of the excitation.
+    pub duration_s: Option<f64>,
+    /// Window of the headline measure.
+    pub window: SummaryWindow,
+}
+
+impl Scenario {
+    /// A scenario with the paper's defaults: from the start of the record, in the lane on
+    /// the deck axis, towards increasing chainage, window PGA .. PGA + 5 s.
+    pub fn new(vehicle: VehicleParams, origin: Origin, speed_m_s: f64) -> Scenario {
+        Scenario {
+            vehicle,
+            origin,
+            speed_m_s,
+            travel: Travel::IncreasingChainage,
+            lane_offset_m: 0.0,
+            start_time_s: 0.0,
+            duration_s: None,
+            window: SummaryWindow::default(),
+        }
+    }
+
+    /// Checks the scenario against the field it will run in and resolves the origin to
+    /// a chainage [m].
+    pub fn validate(&self, field: &ExcitationField) -> Result<f64, SimError> {
+        self.vehicle.validate()?;
+        let speed = self.speed_m_s;
+        if !(speed.is_finite() && (0.0..=MAX_SPEED_M_S).contains(&speed)) {
+            return Err(SimError::invalid(
+                "scenario.speed_m_s",
+                speed,
+                format!("a speed in [0, {MAX_SPEED_M_S}] m/s"),
+            ));
+        }
+        finite("scenario.lane_offset_m", self.lane_offset_m)?;
+        finite("scenario.start_time_s", self.start_time_s)?;
+        if let Some(d) = self.duration_s {
+            positive("scenario.duration_s", d)?;
+        }
+        match self.window {
+            SummaryWindow::AfterGroundPga { duration_s } => {
+                non_negative("scenario.window.duration_s", duration_s)?
+            }
+            SummaryWindow::Explicit { start_s, end_s } => {
+                finite("scenario.window.start_s", start_s)?;
+                finite("scenario.window.end_s", end_s)?;
+                if end_s < start_s {
+                    return Err(SimError::invalid(
+                        "scenario.window.end_s",
+                        end_s,
+                        format!("a time >= window.start_s = {start_s} s"),
+                    ));
+                }
+            }
+        }
+        match self.origin {
+            Origin::ChainageM(x) => {
+                finite("scenario.origin.chainage_m", x)?;
+                Ok(x)
+            }
+            Origin::DeckNode(node) => {
+                let chainages = field.deck().map(|d| d.chainage_m()).unwrap_or(&[]);
+                if node == 0 || node > chainages.len() {
+                    return Err(SimError::NoSuchDeckNode {
+                        node,
+                        count: chainages.len(),
+                    });
+                }
+                Ok(chainages[node - 1])
+            }
+        }
+    }
+}
+
+/// Numerical settings of the integrator, with the defaults the convergence study in
+/// `docs/model.md` justifies.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct SolverOptions {
+    /// Fixed time step [s], in (0, 0.02].
+    pub dt_s: f64,
+    /// Speed scale [m/s] below which tyre slip is regularised: slip is divided by
+    /// sqrt(V^2 + v_low^2) instead of |V|, so a vehicle at rest has finite slip and the
+    /// tyre forces become a stiff but smooth friction law. In (0, 1].
+    pub low_speed_m_s: f64,
+    /// A vehicle at rest is held by stick-slip friction, whose many short sticking and
+    /// sliding phases a first-order step must resolve: runs with intended speed 0 take
+    /// this many steps per `dt_s`. In [1, 64].
+    pub rest_substeps: usize,
+}
+
+impl Default for SolverOptions {
+    fn default() -> Self {
+        SolverOptions {
+            dt_s: 0.0025,
+            low_speed_m_s: 0.05,
+            rest_substeps: 4,
+        }
+    }
+}
+
+impl SolverOptions {
+    /// Checks the ranges documented on the fields.
+    pub fn validate(&self) -> Result<(), SimError> {
+        if !(self.dt_s.is_finite() && self.dt_s > 0.0 && self.dt_s <= 0.02) {
+            return Err(SimError::invalid(
+                "solver.dt_s",
+                self.dt_s,
+                "a step in (0, 0.02] s",
+            ));
+        }
+        if !(self.low_speed_m_s.is_finite()
+            && self.low_speed_m_s > 0.0
+            && self.low_speed_m_s <= 1.0)
+        {
+            return Err(SimError::invalid(
+                "solver.low_speed_m_s",
+                self.low_speed_m_s,
+                "a speed in (0, 1] m/s",
+            ));
+        }
+        if !(1..=64).contains(&self.rest_substeps) {
+            return Err(SimError::invalid(
+                "solver.rest_substeps",
+                self.rest_substeps as f64,
+                "an integer in [1, 64]",
+            ));
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,489 @@
+//! End-to-end checks of the solver core: properties the model must have whatever its
+//! parameters (lane keeping, mirror symmetry, determinism), thresholds derived from the
+//! equations (sliding, load transfer) and convergence in the time step.
+
+use quakedrive::example::example_field;
+use quakedrive::sim::vehicle::GRAVITY_M_S2;
+use quakedrive::sim::{
+    simulate, Channel, ExcitationField, GroundMotion, HistoryRequest, Origin, Preset, RunOutput,
+    Scenario, SimError, SolverOptions, SummaryWindow, VehicleParams,
+};
+
+const DT: f64 = 0.01;
+
+/// A road (no bridge) shaken by `f(t) -> [ax, ay, az]` for `duration_s`.
+fn road(duration_s: f64, f: impl Fn(f64) -> [f64; 3]) -> ExcitationField {
+    let n = (duration_s / DT).round() as usize + 1;
+    let samples: Vec<[f64; 3]> = (0..n).map(|k| f(k as f64 * DT)).collect();
+    let comp = |d: usize| samples.iter().map(|s| s[d]).collect::<Vec<f64>>();
+    ExcitationField::new(
+        GroundMotion::new(DT, comp(0), comp(1), comp(2)).unwrap(),
+        None,
+    )
+}
+
+/// Smooth start (half-cosine over `ramp_s`) so that lightly damped oscillators see no
+/// transient.
+fn ramp(t: f64, ramp_s: f64) -> f64 {
+    if t >= ramp_s {
+        1.0
+    } else {
+        0.5 * (1.0 - (std::f64::consts::PI * t / ramp_s).cos())
+    }
+}
+
+fn run(field: &ExcitationField, scenario: &Scenario) -> RunOutput {
+    simulate(field, scenario, &SolverOptions::default(), None).expect("valid scenario")
+}
+
+fn car_at(speed_m_s: f64) -> Scenario {
+    Scenario::new(
+        VehicleParams::preset(Preset::Car),
+        Origin::ChainageM(0.0),
+        speed_m_s,
+    )
+}
+
+#[test]
+fn without_excitation_every_vehicle_keeps_its_lane() {
+    let field = road(60.0, |_| [0.0; 3]);
+    for preset in Preset::ALL {
+        for speed in [0.0, 30.0] {
+            let mut scenario =
+                Scenario::new(VehicleParams::preset(preset), Origin::ChainageM(0.0), speed);
+            scenario.duration_s = Some(60.0);
+            let out = simulate(
+                &field,
+                &scenario,
+                &SolverOptions::default(),
+                Some(&HistoryRequest::all(100)),
+            )
+            .unwrap();
+            let s = &out.summary;
+            assert!(
+                s.max_lateral_displacement.value <= 1e-9,
+                "{preset:?} at {speed}: {:?}",
+                s.max_lateral_displacement
+            );
+            assert!(
+                s.max_heading.value <= 1e-12,
+                "{preset:?} at {speed}: heading {:?}",
+                s.max_heading
+            );
+            assert!(s.sliding_onset_s.is_none() && s.wheel_lift_off.is_empty());
+            // It also travels where it should: 60 s at the intended speed.
+            assert!(
+                (s.final_chainage_m - speed * 60.0).abs() < 1e-3 * speed.max(1.0),
+                "{preset:?}: {}",
+                s.final_chainage_m
+            );
+            let per_step = if speed == 0.0 {
+                SolverOptions::default().rest_substeps
+            } else {
+                1
+            };
+            let dt = SolverOptions::default().dt_s;
+            assert_eq!(s.steps, (60.0 / dt).round() as usize * per_step);
+            for (_, values) in &out.history.channels {
+                assert!(values.iter().all(|v| v.is_finite()));
+            }
+        }
+    }
+}
+
+#[test]
+fn static_loads_follow_the_axle_positions() {
+    let field = road(2.0, |_| [0.0; 3]);
+    let out = simulate(
+        &field,
+        &car_at(0.0),
+        &SolverOptions::default(),
+        Some(&HistoryRequest::all(1)),
+    )
+    .unwrap();
+    let v = VehicleParams::preset(Preset::Car);
+    let m = v.total_mass_kg();
+    let front = 0.5 * m * GRAVITY_M_S2 * v.cg_to_rear_axle_m / v.wheelbase_m();
+    let fl = out.history.channel(Channel::NormalLoadFl).unwrap();
+    let rr = out.history.channel(Channel::NormalLoadRr).unwrap();
+    assert!((fl[fl.len() - 1] - front).abs() < 1e-9 * front);
+    assert!((rr[rr.len() - 1] - (0.5 * m * GRAVITY_M_S2 - front)).abs() < 1e-9 * front);
+}
+
+/// Harmonic lateral shaking of amplitude `a` at 1 Hz after a smooth ramp.
+fn lateral_shaking(a: f64) -> ExcitationField {
+    road(16.0, move |t| {
+        [
+            0.0,
+            a * ramp(t, 4.0) * (std::f64::consts::TAU * t).sin(),
+            0.0,
+        ]
+    })
+}
+
+/// |a_body / a_ground| of the ground-body oscillator (section 4) at 1 Hz.
+fn transfer_gain_1hz(v: &VehicleParams) -> f64 {
+    let (m, k, c) = (
+        v.total_mass_kg(),
+        4.0 * v.tyre_stiffness_n_per_m,
+        4.0 * v.tyre_damping_n_s_per_m,
+    );
+    let w = std::f64::consts::TAU;
+    let num = (k * k + (w * c).powi(2)).sqrt();
+    let den = ((k - w * w * m).powi(2) + (w * c).powi(2)).sqrt();
+    num / den
+}
+
+#[test]
+fn sliding_starts_between_0_9_and_1_1_times_the_friction_limit() {
+    for preset in Preset::ALL {
+        let v = VehicleParams::preset(preset);
+        // Eq. (11): sliding when m |a_transferred| exceeds the friction resistance, the sum
+        // of the tyres' peak lateral forces. While the tyres hold, the body accelerates
+        // with the road, Eq. (1) gives the roll and the load moved between the sides, and
+        // the tyres' load sensitivity lowers the sum: solve m a = F_r(a) by bisection.
+        let tyre = v.tyre_model().unwrap();
+        let (m, h) = (v.total_mass_kg(), v.cg_height_m);
+        let l = v.wheelbase_m();
+        let front = 0.5 * m * GRAVITY_M_S2 * v.cg_to_rear_axle_m / l;
+        let rear = 0.5 * m * GRAVITY_M_S2 - front;
+        let resistance = |a: f64| {
+            let phi = m * h * a / (v.roll_stiffness_n_m_per_rad - m * GRAVITY_M_S2 * h);
+            let side = v.roll_stiffness_n_m_per_rad * phi / v.track_width_m;
+            let (df, dr) = (
+                side * v.cg_to_rear_axle_m / l,
+                side * v.cg_to_front_axle_m / l,
+            );
+            [front - df, front + df, rear - dr, rear + dr]
+                .iter()
+                .map(|&n| tyre.peak_lateral_force_n(n))
+                .sum::<f64>()
+        };
+        let (mut lo, mut hi) = (0.0, 2.0 * GRAVITY_M_S2);
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            if m * mid > resistance(mid) {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+        let gain = transfer_gain_1hz(&v);
+        let at_rest = lo / gain;
+        // A moving vehicle is not held rigidly by its tyres (they carry lateral force
+        // through slip angles), so less load moves and its threshold lies between the
+        // rest value and the one without load transfer.
+        let without_transfer = resistance(0.0) / m / gain;
+        for speed in [0.0, 20.0] {
+            let mut scenario = Scenario::new(v.clone(), Origin::ChainageM(0.0), speed);
+            scenario.window = SummaryWindow::Explicit {
+                start_s: 0.0,
+                end_s: 16.0,
+            };
+            let (lower, upper) = if speed == 0.0 {
+                (at_rest, at_rest)
+            } else {
+                (at_rest, without_transfer)
+            };
+            let below = run(&lateral_shaking(0.9 * lower), &scenario).summary;
+            let above = run(&lateral_shaking(1.1 * upper), &scenario).summary;
+            assert!(
+                below.sliding_onset_s.is_none(),
+                "{preset:?} at {speed}: slid at 0.9: {below:?}"
+            );
+            let onset = above
+                .sliding_onset_s
+                .unwrap_or_else(|| panic!("{preset:?} at {speed}: no sliding at 1.1"));
+            assert!(onset > 3.0 && onset < 6.0, "{preset:?}: onset {onset}");
+            if speed == 0.0 {
+                // At rest, sliding shows in the displacement: far more than the creep of
+                // the regularised friction below the limit. (A moving vehicle drifts
+                // either way: its tyres need a slip angle to carry any lateral force.)
+                assert!(
+                    above.max_lateral_displacement.value
+                        > 5.0 * below.max_lateral_displacement.value,
+                    "{preset:?}: {} vs {}",
+                    above.max_lateral_displacement.value,
+                    below.max_lateral_displacement.value
+                );
+                assert!(
+                    below.max_lateral_displacement.value < 0.01,
+                    "{preset:?}: creep {below:?}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn quasi_static_load_transfer_matches_eq_1() {
+    // A vehicle at rest under a slowly applied constant lateral acceleration a (well
+    // below the friction limit) carries m a through its tyres; Eq. (1) gives
+    // phi = m h a / (K_phi - m g h) and the suspension moves K_phi phi / d between sides.
+    let a = 2.0;
+    let field = road(20.0, move |t| [0.0, a * ramp(t, 15.0), 0.0]);
+    for preset in Preset::ALL {
+        let v = VehicleParams::preset(preset);
+        let mut scenario = Scenario::new(v.clone(), Origin::ChainageM(0.0), 0.0);
+        scenario.duration_s = Some(20.0);
+        let out = simulate(
+            &field,
+            &scenario,
+            &SolverOptions::default(),
+            Some(&HistoryRequest::all(1)),
+        )
+        .unwrap();
+        let (m, h) = (v.total_mass_kg(), v.cg_height_m);
+        let phi = m * h * a / (v.roll_stiffness_n_m_per_rad - m * GRAVITY_M_S2 * h);
+        let ltr = 2.0 * v.roll_stiffness_n_m_per_rad * phi / v.track_width_m / (m * GRAVITY_M_S2);
+        let roll = out.history.channel(Channel::Roll).unwrap();
+        let last = roll[roll.len() - 1];
+        // The tyres push the body to +y, its inertia acts to -y... on the body: it rolls
+        // outwards, right side down (+phi), as in a left turn.
+        assert!(
+            (last - phi).abs() < 0.01 * phi,
+            "{preset:?}: roll {last} vs {phi}"
+        );
+        let got = out.summary.max_load_transfer_ratio.value;
+        assert!(
+            (got - ltr).abs() < 0.01 * ltr,
+            "{preset:?}: LTR {got} vs {ltr}"
+        );
+    }
+}
+
+fn negate_lateral(field: &ExcitationField) -> ExcitationField {
+    let g = field.ground();
+    let neg = |v: &[f64]| v.iter().map(|a| -a).collect::<Vec<f64>>();
+    let ground = GroundMotion::new(
+        g.dt_s(),
+        g.component(0).to_vec(),
+        neg(g.component(1)),
+        g.component(2).to_vec(),
+    )
+    .unwrap();
+    let deck = field.deck().map(|d| {
+        let (n, steps) = (d.n_nodes(), d.n_steps());
+        let mut comp = [
+            vec![0.0; n * steps],
+            vec![0.0; n * steps],
+            vec![0.0; n * steps],
+        ];
+        for k in 0..steps {
+            for j in 0..n {
+                let a = d.sample(d.chainage_m()[j], k as f64 * d.dt_s());
+                comp[0][k * n + j] = a[0];
+                comp[1][k * n + j] = -a[1];
+                comp[2][k * n + j] = a[2];
+            }
+        }
+        quakedrive::sim::DeckResponse::new(
+            d.chainage_m().to_vec(),
+            d.dt_s(),
+            &comp[0],
+            &comp[1],
+            &comp[2],
+        )
+        .unwrap()
+    });
+    ExcitationField::new(ground, deck)
+}
+
+#[test]
+fn negating_the_lateral_excitation_negates_the_lateral_response() {
+    let field = example_field();
+    let mirrored = negate_lateral(&field);
+    let request = HistoryRequest {
+        decimation: 5,
+        channels: vec![Channel::LatDispRel, Channel::Heading, Channel::LongDispRel],
+    };
+    for preset in Preset::ALL {
+        for speed in [0.0, 20.0] {
+            let scenario =
+                Scenario::new(VehicleParams::preset(preset), Origin::ChainageM(0.0), speed);
+            let a = simulate(&field, &scenario, &SolverOptions::default(), Some(&request)).unwrap();
+            let b = simulate(
+                &mirrored,
+                &scenario,
+                &SolverOptions::default(),
+                Some(&request),
+            )
+            .unwrap();
+            let scale = a.summary.max_lateral_displacement.value.max(1e-6);
+            for (ch, sign) in [
+                (Channel::LatDispRel, -1.0),
+                (Channel::Heading, -1.0),
+                (Channel::LongDispRel, 1.0),
+            ] {
+                let (xa, xb) = (
+                    a.history.channel(ch).unwrap(),
+                    b.history.channel(ch).unwrap(),
+                );
+                let worst = xa
+                    .iter()
+                    .zip(xb)
+                    .map(|(p, q)| (p - sign * q).abs())
+                    .fold(0.0, f64::max);
+                let ch_scale = xa.iter().fold(scale, |m, v| m.max(v.abs()));
+                assert!(
+                    worst <= 1e-9 * ch_scale,
+                    "{preset:?} at {speed}, {}: {worst}",
+                    ch.name()
+                );
+            }
+            assert!(
+                a.summary.max_lateral_displacement.value > 1e-4,
+                "the example shakes the vehicle"
+            );
+        }
+    }
+}
+
+#[test]
+fn halving_the_time_step_changes_the_headline_by_less_than_2_percent() {
+    let field = example_field();
+    for preset in Preset::ALL {
+        for speed in [0.0, 10.0, 20.0, 30.0] {
+            let scenario =
+                Scenario::new(VehicleParams::preset(preset), Origin::ChainageM(0.0), speed);
+            let coarse = simulate(&field, &scenario, &SolverOptions::default(), None)
+                .unwrap()
+                .summary;
+            let fine_opts = SolverOptions {
+                dt_s: 0.5 * SolverOptions::default().dt_s,
+                ..SolverOptions::default()
+            };
+            let fine = simulate(&field, &scenario, &fine_opts, None)
+                .unwrap()
+                .summary;
+            let (c, f) = (
+                coarse.max_lateral_displacement_window.value,
+                fine.max_lateral_displacement_window.value,
+            );
+            assert!(
+                (c - f).abs() <= 0.02 * f,
+                "{preset:?} at {speed} m/s: {c} (default dt) vs {f} (half)"
+            );
+        }
+    }
+}
+
+#[test]
+fn runs_are_bit_identical() {
+    let field = example_field();
+    let scenario = Scenario::new(
+        VehicleParams::preset(Preset::Bus),
+        Origin::DeckNode(23),
+        14.0,
+    );
+    let request = HistoryRequest::all(1);
+    let a = simulate(&field, &scenario, &SolverOptions::default(), Some(&request)).unwrap();
+    let b = simulate(&field, &scenario, &SolverOptions::default(), Some(&request)).unwrap();
+    assert_eq!(
+        serde_json::to_string(&a).unwrap(),
+        serde_json::to_string(&b).unwrap()
+    );
+    for ((_, x), (_, y)) in a.history.channels.iter().zip(&b.history.channels) {
+        assert!(x.iter().zip(y).all(|(p, q)| p.to_bits() == q.to_bits()));
+    }
+}
+
+#[test]
+fn strong_vertical_shaking_lifts_wheels_and_loads_stay_non_negative() {
+    // 1.5 g vertical at 2 Hz: more than gravity, so the tyres must unload completely.
+    let field = road(10.0, |t| {
+        [
+            0.0,
+            0.0,
+            1.5 * GRAVITY_M_S2 * ramp(t, 1.0) * (std::f64::consts::TAU * 2.0 * t).sin(),
+        ]
+    });
+    let out = simulate(
+        &field,
+        &car_at(10.0),
+        &SolverOptions::default(),
+        Some(&HistoryRequest::all(1)),
+    )
+    .unwrap();
+    assert_eq!(
+        out.summary.wheel_lift_off.len(),
+        4,
+        "{:?}",
+        out.summary.wheel_lift_off
+    );
+    for ch in [
+        Channel::NormalLoadFl,
+        Channel::NormalLoadFr,
+        Channel::NormalLoadRl,
+        Channel::NormalLoadRr,
+    ] {
+        assert!(out.history.channel(ch).unwrap().iter().all(|n| *n >= 0.0));
+    }
+    for (_, values) in &out.history.channels {
+        assert!(values.iter().all(|v| v.is_finite()));
+    }
+}
+
+#[test]
+fn the_window_follows_the_ground_pga_and_the_vehicle_leaves_the_deck() {
+    let field = example_field();
+    let (t_pga, pga) = field.ground().peak();
+    let mut scenario = Scenario::new(
+        VehicleParams::preset(Preset::Truck),
+        Origin::DeckNode(85),
+        30.0,
+    );
+    scenario.duration_s = Some(20.0);
+    let s = run(&field, &scenario).summary;
+    assert_eq!((s.window_start_s, s.window_end_s), (t_pga, t_pga + 5.0));
+    assert_eq!(s.ground_pga.value, pga);
+    assert!(s.started_on_deck);
+    // Node 85 is 90 m from the end: at 30 m/s the truck leaves after ~3 s.
+    let left = s.left_deck_at_s.expect("left the deck");
+    let node85 = field.deck().unwrap().chainage_m()[84];
+    let expected = (1330.0 - node85) / 30.0;
+    assert!((left - expected).abs() < 0.05, "{left} vs {expected}");
+    assert!(s.max_lateral_displacement.value >= s.max_lateral_displacement_window.value);
+}
+
+#[test]
+fn bad_scenarios_name_the_field() {
+    let field = example_field();
+    let check = |scenario: Scenario, field_name: &str| match simulate(
+        &field,
+        &scenario,
+        &SolverOptions::default(),
+        None,
+    ) {
+        Err(SimError::InvalidParameter { field, .. }) => assert_eq!(field, field_name),
+        other => panic!("{field_name}: {other:?}"),
+    };
+    check(car_at(41.0), "scenario.speed_m_s");
+    check(car_at(f64::NAN), "scenario.speed_m_s");
+    let mut s = car_at(10.0);
+    s.vehicle.body_mass_kg = 0.0;
+    check(s, "vehicle.body_mass_kg");
+    let mut s = car_at(10.0);
+    s.start_time_s = 1000.0;
+    check(s, "scenario.start_time_s");
+    let mut s = car_at(10.0);
+    s.origin = Origin::ChainageM(f64::INFINITY);
+    check(s, "scenario.origin.chainage_m");
+    let mut s = car_at(10.0);
+    s.origin = Origin::DeckNode(92);
+    assert!(matches!(
+        simulate(&field, &s, &SolverOptions::default(), None),
+        Err(SimError::NoSuchDeckNode {
+            node: 92,
+            count: 91
+        })
+    ));
+    let bad_dt = SolverOptions {
+        dt_s: 0.0,
+        ..SolverOptions::default()
+    };
+    assert!(matches!(
+        simulate(&field, &car_at(10.0), &bad_dt, None),
+        Err(SimError::InvalidParameter { field, .. }) if field == "solver.dt_s"
+    ));
+}
