@@ -487,3 +487,81 @@ fn bad_scenarios_name_the_field() {
         Err(SimError::InvalidParameter { field, .. }) if field == "solver.dt_s"
     ));
 }
+
+/// A three-node deck over [0, 200] m whose nodes all move with `translation(t)` (X, Y, Z)
+/// and rotate about X with `torsion(t)` [rad/s^2].
+fn rigid_deck(
+    duration_s: f64,
+    translation: impl Fn(f64) -> [f64; 3],
+    torsion: impl Fn(f64) -> f64,
+) -> ExcitationField {
+    let n = (duration_s / DT).round() as usize + 1;
+    let nodes = [0.0, 100.0, 200.0];
+    let mut comp = [Vec::new(), Vec::new(), Vec::new(), Vec::new()];
+    for k in 0..n {
+        let t = k as f64 * DT;
+        for _ in nodes {
+            let a = translation(t);
+            for d in 0..3 {
+                comp[d].push(a[d]);
+            }
+            comp[3].push(torsion(t));
+        }
+    }
+    let deck = quakedrive::sim::DeckResponse::new(nodes.to_vec(), DT, &comp[0], &comp[1], &comp[2])
+        .unwrap()
+        .with_torsion(&comp[3])
+        .unwrap();
+    ExcitationField::new(GroundMotion::zeros(DT, n), Some(deck))
+}
+
+#[test]
+fn a_lane_off_the_axis_feels_the_deck_torsion() {
+    // Torsion theta'' seen from a lane at y0 is the translation y0 theta'' plus the same
+    // torsion seen from the deck axis: both runs must give the same wheel loads.
+    let theta = |t: f64| 0.3 * ramp(t, 1.0) * (std::f64::consts::TAU * 1.7 * t).sin();
+    let y0 = 3.5;
+    let offset = rigid_deck(8.0, |_| [0.0; 3], theta);
+    let centred = rigid_deck(8.0, |t| [0.0, 0.0, y0 * theta(t)], theta);
+    let request = HistoryRequest {
+        decimation: 1,
+        channels: vec![
+            Channel::NormalLoadFl,
+            Channel::NormalLoadFr,
+            Channel::NormalLoadRr,
+            Channel::Roll,
+        ],
+    };
+    let mut a = Scenario::new(
+        VehicleParams::preset(Preset::Bus),
+        Origin::ChainageM(20.0),
+        10.0,
+    );
+    a.lane_offset_m = y0;
+    a.duration_s = Some(8.0);
+    let mut b = a.clone();
+    b.lane_offset_m = 0.0;
+    let ra = simulate(&offset, &a, &SolverOptions::default(), Some(&request)).unwrap();
+    let rb = simulate(&centred, &b, &SolverOptions::default(), Some(&request)).unwrap();
+    for ((ch, xa), (_, xb)) in ra.history.channels.iter().zip(&rb.history.channels) {
+        let worst = xa
+            .iter()
+            .zip(xb)
+            .map(|(p, q)| (p - q).abs())
+            .fold(0.0, f64::max);
+        let scale = xa.iter().fold(1e-9, |m: f64, v| m.max(v.abs()));
+        assert!(worst <= 1e-9 * scale, "{}: {worst}", ch.name());
+    }
+    // And the torsion loads the two sides differently.
+    let fl = ra.history.channel(Channel::NormalLoadFl).unwrap();
+    let fr = ra.history.channel(Channel::NormalLoadFr).unwrap();
+    let differ = fl
+        .iter()
+        .zip(fr)
+        .map(|(l, r)| (l - r).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        differ > 100.0,
+        "left and right loads differ by only {differ} N"
+    );
+}

@@ -91,6 +91,18 @@ fn lerp(a0: [f64; 3], a1: [f64; 3], fraction: f64) -> [f64; 3] {
     ]
 }
 
+/// [`lerp`] for the four deck channels.
+#[inline]
+fn lerp4(a0: [f64; 4], a1: [f64; 4], fraction: f64) -> [f64; 4] {
+    let keep = 1.0 - fraction;
+    [
+        keep * a0[0] + fraction * a1[0],
+        keep * a0[1] + fraction * a1[1],
+        keep * a0[2] + fraction * a1[2],
+        keep * a0[3] + fraction * a1[3],
+    ]
+}
+
 /// Names of the three components in error messages, indexed by axis.
 const AXIS_NAMES: [&str; 3] = ["x", "y", "z"];
 
@@ -298,9 +310,12 @@ pub struct DeckResponse {
     dt_s: f64,
     n_steps: usize,
     duration_s: f64,
-    /// Node-contiguous per time step, `[step * n_nodes + node] = [ax, ay, az]`, so
-    /// the three nodes of a triple at one step are adjacent in memory.
-    accel_m_s2: Vec<[f64; 3]>,
+    /// Node-contiguous per time step, `[step * n_nodes + node] = [ax, ay, az, arx]`
+    /// (arx: rotational acceleration about X, rad/s^2, zero unless supplied), so the
+    /// three nodes of a triple at one step are adjacent in memory.
+    accel_m_s2: Vec<[f64; 4]>,
+    /// Whether a torsional acceleration was supplied.
+    has_torsion: bool,
     /// One per interval between neighbouring nodes (`n_nodes - 1`).
     intervals: Vec<DeckInterval>,
 }
@@ -398,7 +413,7 @@ impl DeckResponse {
         }
 
         let accel_m_s2 = (0..len)
-            .map(|i| [accel_x_m_s2[i], accel_y_m_s2[i], accel_z_m_s2[i]])
+            .map(|i| [accel_x_m_s2[i], accel_y_m_s2[i], accel_z_m_s2[i], 0.0])
             .collect();
         let intervals = (0..n_nodes - 1)
             .map(|i| DeckInterval::new(&chainage_m, Self::triple_start(&chainage_m, i)))
@@ -409,8 +424,54 @@ impl DeckResponse {
             n_steps,
             duration_s: (n_steps - 1) as f64 * dt_s,
             accel_m_s2,
+            has_torsion: false,
             intervals,
         })
+    }
+
+    /// Adds the deck's rotational acceleration about X (torsion) [rad/s^2], laid out like
+    /// the translational components, so that a lane off the deck axis sees the vertical
+    /// motion z'' + theta_x'' * y.
+    ///
+    /// # Errors
+    ///
+    /// [`SimError::LengthMismatch`] (`deck.rx`) unless one value per step and node,
+    /// [`SimError::NonFinite`] for the first non-finite value.
+    pub fn with_torsion(mut self, accel_rx_rad_s2: &[f64]) -> Result<Self, SimError> {
+        let n_nodes = self.chainage_m.len();
+        if accel_rx_rad_s2.len() != self.accel_m_s2.len() {
+            return Err(SimError::LengthMismatch {
+                series: "deck.rx".into(),
+                actual: accel_rx_rad_s2.len(),
+                expected: self.accel_m_s2.len(),
+                why: "one value per time step and deck node, as deck.x".into(),
+            });
+        }
+        if let Some((index, &value)) = accel_rx_rad_s2
+            .iter()
+            .enumerate()
+            .find(|(_, a)| !a.is_finite())
+        {
+            return Err(SimError::NonFinite {
+                series: format!(
+                    "deck.rx (step {}, node {})",
+                    index / n_nodes,
+                    index % n_nodes
+                ),
+                index,
+                value,
+            });
+        }
+        for (node, rx) in self.accel_m_s2.iter_mut().zip(accel_rx_rad_s2) {
+            node[3] = *rx;
+        }
+        self.has_torsion = true;
+        Ok(self)
+    }
+
+    /// Whether the deck's torsional acceleration was supplied.
+    pub fn has_torsion(&self) -> bool {
+        self.has_torsion
     }
 
     /// First node of the triple for interval `[x_i, x_{i+1}]`: the compact triple
@@ -480,7 +541,10 @@ impl DeckResponse {
             return AT_REST;
         }
         match self.time_bracket(t_s) {
-            Some((k, fraction)) => self.sample_bracketed(x_m, k, fraction),
+            Some((k, fraction)) => {
+                let [x, y, z, _] = self.sample_bracketed(x_m, k, fraction);
+                [x, y, z]
+            }
             None => AT_REST,
         }
     }
@@ -493,7 +557,7 @@ impl DeckResponse {
 
     /// [`DeckResponse::sample`] for a chainage on the deck and a time already bracketed.
     #[inline]
-    fn sample_bracketed(&self, x_m: f64, k: usize, fraction: f64) -> [f64; 3] {
+    fn sample_bracketed(&self, x_m: f64, k: usize, fraction: f64) -> [f64; 4] {
         // Number of nodes at or before `x_m` (at least 1 here) less one is the left
         // node of the interval; the last node belongs to the last interval.
         let interval = (self
@@ -507,7 +571,7 @@ impl DeckResponse {
         let at_step = |step: usize| {
             let first = step * n_nodes + triple.first_node;
             let nodes = &self.accel_m_s2[first..first + 3];
-            let mut accel = AT_REST;
+            let mut accel = [0.0; 4];
             for (node, weight) in nodes.iter().zip(weights) {
                 for (a, node_a) in accel.iter_mut().zip(node) {
                     *a += weight * node_a;
@@ -515,7 +579,7 @@ impl DeckResponse {
             }
             accel
         };
-        lerp(at_step(k), at_step(k + 1), fraction)
+        lerp4(at_step(k), at_step(k + 1), fraction)
     }
 }
 
@@ -571,21 +635,23 @@ impl ExcitationField {
         }
     }
 
-    /// [`ExcitationField::sample`] at several chainages at one time: the time is
-    /// bracketed once per record, which is what a vehicle with several contact points
-    /// needs every step.
+    /// [`ExcitationField::sample`] at several chainages at one time, with the deck's
+    /// rotational acceleration about X as a fourth value (rad/s^2; zero off the deck and
+    /// when none was supplied). The time is bracketed once per record, which is what a
+    /// vehicle with several contact points needs every step.
     #[inline]
-    pub fn sample_points<const N: usize>(&self, x_m: [f64; N], t_s: f64) -> [[f64; 3]; N] {
-        let ground = self.ground.sample(t_s);
+    pub fn sample_points<const N: usize>(&self, x_m: [f64; N], t_s: f64) -> [[f64; 4]; N] {
+        let [gx, gy, gz] = self.ground.sample(t_s);
+        let ground = [gx, gy, gz, 0.0];
         let Some(deck) = &self.deck else {
             return [ground; N];
         };
         let bracket = deck.time_bracket(t_s);
         x_m.map(|x| {
             if x.is_nan() {
-                AT_REST
+                [0.0; 4]
             } else if x >= deck.start_m() && x <= deck.end_m() {
-                bracket.map_or(AT_REST, |(k, fraction)| {
+                bracket.map_or([0.0; 4], |(k, fraction)| {
                     deck.sample_bracketed(x, k, fraction)
                 })
             } else {
@@ -779,7 +845,8 @@ mod tests {
         let deck = deck_from_field(&chainage_m, dt_s, n_steps, smooth_field);
         for k in 0..n_steps {
             for (j, &x_m) in chainage_m.iter().enumerate() {
-                let stored = deck.accel_m_s2[k * chainage_m.len() + j];
+                let [sx, sy, sz, _] = deck.accel_m_s2[k * chainage_m.len() + j];
+                let stored = [sx, sy, sz];
                 assert_eq!(
                     deck.sample(x_m, k as f64 * dt_s),
                     stored,
@@ -1087,5 +1154,29 @@ mod tests {
             } => assert_eq!(series, "ground.x"),
             other => panic!("{other:?}"),
         }
+    }
+
+    #[test]
+    fn torsion_is_interpolated_like_the_translations_and_validated() {
+        let chainage_m = paper_like_chainages_m();
+        let n = chainage_m.len();
+        let deck = deck_from_field(&chainage_m, 0.01, 3, smooth_field);
+        assert!(!deck.has_torsion());
+        // A torsional acceleration linear in chainage is reproduced exactly.
+        let rx: Vec<f64> = (0..3 * n)
+            .map(|i| 0.001 * chainage_m[i % n] + (i / n) as f64)
+            .collect();
+        let deck = deck.with_torsion(&rx).unwrap();
+        assert!(deck.has_torsion());
+        let field = ExcitationField::new(GroundMotion::zeros(0.01, 3), Some(deck.clone()));
+        let [on, off] = field.sample_points([150.0, -5.0], 0.015);
+        assert!((on[3] - (0.15 + 1.5)).abs() < 1e-12, "{on:?}");
+        assert_eq!(off[3], 0.0);
+        let err = deck.clone().with_torsion(&rx[1..]).unwrap_err();
+        assert!(matches!(err, SimError::LengthMismatch { ref series, .. } if series == "deck.rx"));
+        let mut bad = rx.clone();
+        bad[n + 2] = f64::NAN;
+        let err = deck.with_torsion(&bad).unwrap_err().to_string();
+        assert!(err.contains("deck.rx (step 1, node 2)"), "{err}");
     }
 }

@@ -47,6 +47,8 @@ struct Constants {
     start_time_s: f64,
     origin_chainage_m: f64,
     travel_sign: f64,
+    /// Lateral position of the lane centre on the deck, +Y [m].
+    lane_offset_m: f64,
     intended_speed_m_s: f64,
     free_rolling: bool,
     mass_kg: f64,
@@ -110,7 +112,7 @@ struct State {
     transferred_lane: [f64; 2],
     /// Road accelerations at the start of the step: lane frame (along, across), axles' vertical.
     road_accel_lane: [f64; 2],
-    road_accel_axle_z: [f64; 2],
+    road_accel_wheel_z: [f64; 4],
     /// Ground contact forces of the last step over m, vehicle frame (x, y): the body's
     /// absolute acceleration that Eqs. (1)-(2) see.
     specific_force: [f64; 2],
@@ -270,6 +272,7 @@ impl<'a> Simulation<'a> {
             start_time_s: scenario.start_time_s,
             origin_chainage_m,
             travel_sign: scenario.travel.sign(),
+            lane_offset_m: scenario.lane_offset_m,
             intended_speed_m_s: speed,
             free_rolling,
             mass_kg: m,
@@ -334,14 +337,11 @@ impl<'a> Simulation<'a> {
     fn initialise(&mut self) {
         let t = self.k.start_time_s;
         let (x_cg, x_front, x_rear) = self.chainages(self.state.along_m, self.state.heading_rad);
-        let a = self.field.sample(x_cg, t);
+        let [cg, front, rear] = self.field.sample_points([x_cg, x_front, x_rear], t);
         let s = self.k.travel_sign;
-        self.state.road_accel_lane = [s * a[0], s * a[1]];
-        self.state.road_accel_axle_z = [
-            self.field.sample(x_front, t)[2],
-            self.field.sample(x_rear, t)[2],
-        ];
-        self.diag.felt_accel = a;
+        self.state.road_accel_lane = [s * cg[0], s * cg[1]];
+        self.state.road_accel_wheel_z = self.wheel_vertical_accel(front, rear);
+        self.diag.felt_accel = [cg[0], cg[1], cg[2]];
         self.diag.normal_load_n = self.k.static_load_n;
         self.tally.started_on_deck = self.field.on_deck(x_cg);
         self.observe(t, x_cg);
@@ -376,6 +376,22 @@ impl<'a> Simulation<'a> {
         }
     }
 
+    /// Vertical road acceleration under each wheel from the deck motion at its axle: the
+    /// translation plus the torsional acceleration times the wheel's lateral position on
+    /// the deck (lane offset and the wheel's place across the vehicle).
+    #[inline]
+    fn wheel_vertical_accel(&self, front: [f64; 4], rear: [f64; 4]) -> [f64; 4] {
+        let k = &self.k;
+        let across = self.state.across_m;
+        let mut z = [0.0; 4];
+        for (i, zi) in z.iter_mut().enumerate() {
+            let axle = if i < 2 { &front } else { &rear };
+            let y_deck = k.lane_offset_m + k.travel_sign * (across + k.wheel_xy_m[i][1]);
+            *zi = axle[2] + axle[3] * y_deck;
+        }
+        z
+    }
+
     /// Chainage of the centre of gravity and of the front and rear axles.
     #[inline]
     fn chainages(&self, along_m: f64, heading_rad: f64) -> (f64, f64, f64) {
@@ -408,8 +424,11 @@ impl<'a> Simulation<'a> {
             x_cg + s * k.cg_to_front_m * cos_h,
             x_cg - s * k.cg_to_rear_m * cos_h,
         );
-        let [felt, front, rear] = self.field.sample_points([x_cg, x_front, x_rear], t_next);
-        let z_axle = [front[2], rear[2]];
+        let [cg, front, rear] = self.field.sample_points([x_cg, x_front, x_rear], t_next);
+        let felt = [cg[0], cg[1], cg[2]];
+        let z_wheel = self.wheel_vertical_accel(front, rear);
+        let k = &self.k;
+        let st = &mut self.state;
         let road_lane = [s * felt[0], s * felt[1]];
 
         // 2. Ground-body transfer (section 4), lane frame; rotate into the vehicle frame.
@@ -441,7 +460,7 @@ impl<'a> Simulation<'a> {
         for i in 0..4 {
             let axle = AXLE_OF[i];
             let qc = &self.quarter_cars[axle];
-            st.quarter[i] = qc.step(&st.quarter[i], st.road_accel_axle_z[axle], z_axle[axle]);
+            st.quarter[i] = qc.step(&st.quarter[i], st.road_accel_wheel_z[i], z_wheel[i]);
             dynamic_load[i] = qc.dynamic_tyre_load_n(&st.quarter[i]);
             body_vert += 0.25 * qc.body_accel_m_s2(&st.quarter[i]);
         }
@@ -621,7 +640,7 @@ impl<'a> Simulation<'a> {
             st.road_displacement[d] += 0.5 * dt * (v_prev + st.road_velocity[d]);
         }
         st.road_accel_lane = road_lane;
-        st.road_accel_axle_z = z_axle;
+        st.road_accel_wheel_z = z_wheel;
 
         self.diag.felt_accel = felt;
         self.diag.transferred_veh = [a_tr_x, a_tr_y];
