@@ -6,5 +6,8 @@
 //! `docs/model.md` maps every equation of the paper to the code.
 #![warn(missing_docs)]
 
+pub mod cli;
 pub mod example;
+pub mod input;
+pub mod measures;
 pub mod sim;

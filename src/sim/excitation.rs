@@ -558,13 +558,31 @@ impl DeckResponse {
     /// [`DeckResponse::sample`] for a chainage on the deck and a time already bracketed.
     #[inline]
     fn sample_bracketed(&self, x_m: f64, k: usize, fraction: f64) -> [f64; 4] {
+        self.sample_in_interval(x_m, self.interval_of(x_m, usize::MAX), k, fraction)
+    }
+
+    /// The interval `[x_i, x_{i+1}]` holding chainage `x_m` (on the deck), trying
+    /// `hint` first: a moving vehicle stays in one interval for many steps.
+    #[inline]
+    fn interval_of(&self, x_m: f64, hint: usize) -> usize {
+        let last = self.intervals.len() - 1;
+        if hint <= last
+            && self.chainage_m[hint] <= x_m
+            && (x_m < self.chainage_m[hint + 1] || hint == last)
+        {
+            return hint;
+        }
         // Number of nodes at or before `x_m` (at least 1 here) less one is the left
         // node of the interval; the last node belongs to the last interval.
-        let interval = (self
+        (self
             .chainage_m
             .partition_point(|&c| c <= x_m)
             .saturating_sub(1))
-        .min(self.intervals.len() - 1);
+        .min(last)
+    }
+
+    #[inline]
+    fn sample_in_interval(&self, x_m: f64, interval: usize, k: usize, fraction: f64) -> [f64; 4] {
         let triple = &self.intervals[interval];
         let weights = triple.weights(x_m);
         let n_nodes = self.chainage_m.len();
@@ -641,23 +659,37 @@ impl ExcitationField {
     /// vehicle with several contact points needs every step.
     #[inline]
     pub fn sample_points<const N: usize>(&self, x_m: [f64; N], t_s: f64) -> [[f64; 4]; N] {
+        self.sample_points_hinted(x_m, t_s, &mut [usize::MAX; N])
+    }
+
+    /// [`ExcitationField::sample_points`] with a remembered deck interval per point
+    /// (`hints`, updated): found in constant time while a point stays between two
+    /// nodes. Any starting value is valid.
+    #[inline]
+    pub fn sample_points_hinted<const N: usize>(
+        &self,
+        x_m: [f64; N],
+        t_s: f64,
+        hints: &mut [usize; N],
+    ) -> [[f64; 4]; N] {
         let [gx, gy, gz] = self.ground.sample(t_s);
         let ground = [gx, gy, gz, 0.0];
         let Some(deck) = &self.deck else {
             return [ground; N];
         };
         let bracket = deck.time_bracket(t_s);
-        x_m.map(|x| {
+        let mut out = [ground; N];
+        for ((value, &x), hint) in out.iter_mut().zip(&x_m).zip(hints.iter_mut()) {
             if x.is_nan() {
-                [0.0; 4]
+                *value = [0.0; 4];
             } else if x >= deck.start_m() && x <= deck.end_m() {
-                bracket.map_or([0.0; 4], |(k, fraction)| {
-                    deck.sample_bracketed(x, k, fraction)
-                })
-            } else {
-                ground
+                *hint = deck.interval_of(x, *hint);
+                *value = bracket.map_or([0.0; 4], |(k, fraction)| {
+                    deck.sample_in_interval(x, *hint, k, fraction)
+                });
             }
-        })
+        }
+        out
     }
 
     /// End of the longer of the two records, s (after it everything is zero).

@@ -120,6 +120,10 @@ struct State {
     specific_force_prev: [f64; 2],
     /// Self-aligning torque of the two front tyres, last step.
     front_aligning_n_m: f64,
+    /// Steering angle of the front wheels (in equilibrium with their aligning torque).
+    steer_rad: f64,
+    /// Deck intervals of the CG and the axles at the last step (lookup hints).
+    deck_intervals: [usize; 3],
     /// Road motion at the vehicle, integrated from the felt acceleration (lane frame).
     road_velocity: [f64; 2],
     road_displacement: [f64; 2],
@@ -424,7 +428,11 @@ impl<'a> Simulation<'a> {
             x_cg + s * k.cg_to_front_m * cos_h,
             x_cg - s * k.cg_to_rear_m * cos_h,
         );
-        let [cg, front, rear] = self.field.sample_points([x_cg, x_front, x_rear], t_next);
+        let [cg, front, rear] = self.field.sample_points_hinted(
+            [x_cg, x_front, x_rear],
+            t_next,
+            &mut self.state.deck_intervals,
+        );
         let felt = [cg[0], cg[1], cg[2]];
         let z_wheel = self.wheel_vertical_accel(front, rear);
         let k = &self.k;
@@ -499,15 +507,22 @@ impl<'a> Simulation<'a> {
         }
 
         // 4. Steering compliance: the aligning torque of the front tyres turns them
-        //    against K_st, within the maximum steering angle (no driver input).
-        let steer = (st.front_aligning_n_m / k.steering_stiffness_n_m)
-            .clamp(-k.max_steer_rad, k.max_steer_rad);
+        //    against K_st, within the maximum steering angle (no driver input). The angle
+        //    is in equilibrium with the torque it produces, which depends on the angle
+        //    (for a bus the loop gain dMz/ddelta / K_st is about 0.6), so the steering is
+        //    solved with the momentum: linearised, delta follows the state through
+        //    d(delta) = dMz/dq . dq / (K_st - dMz/ddelta), which enters the Jacobian.
+        let steer = st.steer_rad;
 
         // 5. Tyre forces (Eqs. 6-9) and their Jacobian with respect to (u, w, r).
         let (u, w, r) = (st.u_m_s, st.w_m_s, st.yaw_rate_rad_s);
         let mut generalised = Vector3::zeros();
         let mut jacobian = Matrix3::zeros();
         let mut front_aligning = 0.0;
+        // -d(Mz)/d(delta) of the front pair, d(Mz)/dq, and d(G)/d(delta).
+        let mut front_aligning_stiffness = 0.0;
+        let mut aligning_q = Vector3::zeros();
+        let mut generalised_delta = Vector3::zeros();
         let (sin_d, cos_d) = steer.sin_cos();
         let v_low2 = k.low_speed_m_s * k.low_speed_m_s;
         for i in 0..4 {
@@ -586,6 +601,24 @@ impl<'a> Simulation<'a> {
             generalised += Vector3::new(fbx, fby, px * fby - py * fbx);
             let p = Matrix2x3::new(1.0, 0.0, -py, 0.0, 1.0, px);
             jacobian += p.transpose() * d_body * p;
+            if front {
+                // Turning the wheel by d(delta) changes its velocity in the wheel frame by
+                // (vy, -vx) d(delta) and turns its forces with it.
+                let dv_ddelta = nalgebra::Vector2::new(vy, -vx);
+                let dfw_ddelta = d_wheel * dv_ddelta;
+                let drot = Matrix2::new(-sd, -cd, cd, -sd);
+                let dfb_ddelta = drot * nalgebra::Vector2::new(fx, fy) + rot * dfw_ddelta;
+                generalised_delta += p.transpose() * dfb_ddelta;
+                // Mz ~ -t Fy: its slopes follow the lateral force's (the leading term).
+                let t = lat.pneumatic_trail_m;
+                let dfy_dvw = d_wheel.row(1);
+                front_aligning_stiffness += t * (dfy_dvw * dv_ddelta)[0];
+                aligning_q -= (dfy_dvw * rot.transpose() * p).transpose() * t;
+            }
+        }
+        let steer_denominator = k.steering_stiffness_n_m + front_aligning_stiffness.max(0.0);
+        if steer.abs() < k.max_steer_rad {
+            jacobian += generalised_delta * aligning_q.transpose() / steer_denominator;
         }
 
         // Eqs. (11)-(12): the vehicle slides once the earthquake's lateral force exceeds
@@ -623,6 +656,11 @@ impl<'a> Simulation<'a> {
         st.specific_force_prev = st.specific_force;
         st.specific_force = [contact_next[0] / m, contact_next[1] / m];
         st.front_aligning_n_m = front_aligning;
+        // The angle at the end of the step: one Newton step on K_st delta = Mz(delta)
+        // plus its change with the state.
+        let residual = front_aligning - k.steering_stiffness_n_m * steer;
+        st.steer_rad = (steer + (residual + aligning_q.dot(&dq)) / steer_denominator)
+            .clamp(-k.max_steer_rad, k.max_steer_rad);
 
         //    Eqs. (16), (19): heading accumulates the yaw increments; the course is the
         //    heading plus the body slip angle. Eqs. (14)-(15), (17)-(18): global

@@ -391,6 +391,9 @@ pub struct LateralForce {
     pub stiffness_n_per_rad: f64,
     /// Self-aligning torque about `+z` (up) (N m).
     pub aligning_torque_n_m: f64,
+    /// Pneumatic trail `t` of `Mz = −t·Fy + Mzr` (m): with the force's slope it gives the
+    /// leading term of the torque's slope. 0 when the torque was not computed.
+    pub pneumatic_trail_m: f64,
 }
 
 impl LateralForce {
@@ -399,6 +402,7 @@ impl LateralForce {
         force_n: 0.0,
         stiffness_n_per_rad: 0.0,
         aligning_torque_n_m: 0.0,
+        pneumatic_trail_m: 0.0,
     };
 }
 
@@ -704,6 +708,7 @@ impl MagicFormulaTyre {
                 force_n,
                 stiffness_n_per_rad,
                 aligning_torque_n_m: 0.0,
+                pneumatic_trail_m: 0.0,
             };
         }
         let cos_a = 1.0 / (1.0 + tan_a * tan_a).sqrt();
@@ -735,6 +740,7 @@ impl MagicFormulaTyre {
             force_n,
             stiffness_n_per_rad,
             aligning_torque_n_m: -trail * force_n + mzr,
+            pneumatic_trail_m: trail,
         }
     }
 
@@ -1172,7 +1178,7 @@ mod tests {
 
     /// Truck set: no golden data for this tyre was found, so these values come from a
     /// separate hand transcription of (4.E1)–(4.E47) in plain Python
-    /// (`ref/mf52_ref.py` + `ref/truck_reference.py` in the scratch crate, Python 3.11
+    /// (`scripts/reference/tyre/mf52_ref.py` + `truck_reference.py`, Python 3.11
     /// `math`), the same script that reproduces [`CAR_FX_TEASIT`] to 3e-10 and
     /// [`CAR_FY_MZ_TEASIT`]'s Fy to 4e-10. Rows: (Fz (N), kappa, Fx (N)).
     const TRUCK_FX_REF: [(f64, f64, f64); 28] = [

@@ -1,0 +1,383 @@
+//! The `quakedrive` command line: argument parsing and the commands. The binary's
+//! `main` only calls [`main`]; each command reads its inputs, calls the library, and
+//! prints JSON on stdout (notes and errors on stderr).
+
+pub mod load;
+pub mod motion;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Args, Parser, Subcommand};
+
+use crate::example::example_field;
+use crate::input::axes::{AxisMap, Selector};
+use crate::input::{AccelUnits, MotionFormat, ReadOptions};
+use crate::sim::{
+    simulate, Channel, ExcitationField, HistoryRequest, Origin, Preset, Scenario, SolverOptions,
+    SummaryWindow, Travel, VehicleParams,
+};
+use load::{load_field, BridgeArgs, BridgeFormat, GroundArgs};
+
+#[derive(Parser)]
+#[command(
+    name = "quakedrive",
+    version,
+    about = "Seismic risk of vehicles running on bridges"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+// Parsed once per process: the size of the variants does not matter.
+#[allow(clippy::large_enum_variant)]
+#[derive(Subcommand)]
+enum Command {
+    /// Run a vehicle on the bundled example bridge and synthetic earthquake and print the
+    /// risk summary as JSON.
+    Demo {
+        #[command(flatten)]
+        run: RunArgs,
+    },
+    /// Run a vehicle on a bridge (or road) from record and deck-response files and print
+    /// the risk summary as JSON.
+    Simulate {
+        #[command(flatten)]
+        ground: GroundFlags,
+        /// Deck node table (CSV: node id, chainage) followed by the deck response files
+        /// (OpenSees recorder output, one direction per file named *_X, *_Y, *_Z, or a wide
+        /// CSV, or JSON). Omit for a vehicle on the road.
+        #[arg(long, num_args = 2.., value_name = "NODES RESPONSE")]
+        bridge: Vec<PathBuf>,
+        /// Format of the deck response files (default: from the extension; .out and .txt
+        /// are OpenSees).
+        #[arg(long, value_enum)]
+        bridge_format: Option<BridgeFormat>,
+        /// OpenSees recorder command of each response file, in order (gives the node
+        /// order, the direction and whether -timeSeries made them absolute).
+        #[arg(long = "recorder", value_name = "COMMAND")]
+        recorders: Vec<String>,
+        /// The deck accelerations are relative to the ground (the ground motion is added).
+        #[arg(long)]
+        relative: bool,
+        /// Units of the deck accelerations (default m/s^2).
+        #[arg(long, value_parser = parse_units)]
+        bridge_units: Option<AccelUnits>,
+        #[command(flatten)]
+        run: RunArgs,
+    },
+    /// Print the intensity measures of a record as JSON: PGA (m/s^2), PGV, PGD, Arias
+    /// intensity, significant and bracketed durations, response spectra, the JMA
+    /// instrumental intensity (three components) and the spectrum intensity SI.
+    Motion {
+        /// Record files; the components of all files are numbered #1, #2, ... in order.
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+        /// Format of the files (default: detected from the content).
+        #[arg(long, value_parser = parse_format)]
+        format: Option<MotionFormat>,
+        /// Units of the values when the files do not state them: g, gal, m/s2.
+        #[arg(long, value_parser = parse_units)]
+        units: Option<AccelUnits>,
+        /// Sample interval [s] of one-column text records.
+        #[arg(long)]
+        dt: Option<f64>,
+        /// Up to three components to measure together, by name or #number (default:
+        /// all, when there are at most three).
+        #[arg(long, value_delimiter = ',', value_parser = parse_selector)]
+        components: Vec<Selector>,
+        /// Periods [s] of the response spectra, comma-separated (default: 50 periods
+        /// log-spaced from 0.02 to 10 s).
+        #[arg(long, value_delimiter = ',')]
+        periods: Vec<f64>,
+        /// Damping ratio of the response spectra.
+        #[arg(long, default_value_t = 0.05)]
+        damping: f64,
+    },
+    /// Print the preset vehicles (car, bus, truck) as JSON.
+    Presets,
+}
+
+/// Where the ground motion comes from.
+#[derive(Args)]
+struct GroundFlags {
+    /// Record files (PEER .AT2, K-NET/KiK-net, COSMOS, DMG V2, text, CSV, JSON); the
+    /// components of all files are numbered #1, #2, ... in order.
+    #[arg(long, num_args = 1.., required = true, value_name = "FILE")]
+    ground: Vec<PathBuf>,
+    /// Format of the record files (default: detected from the content).
+    #[arg(long, value_parser = parse_format)]
+    ground_format: Option<MotionFormat>,
+    /// Units of the record values when the files do not state them: g, gal, m/s2.
+    #[arg(long, value_parser = parse_units)]
+    ground_units: Option<AccelUnits>,
+    /// Sample interval [s] of one-column text records.
+    #[arg(long)]
+    ground_dt: Option<f64>,
+    /// Which component feeds which deck axis: X (along the deck), Y (lateral), Z
+    /// (vertical), e.g. `X=EW,Y=NS,Z=UD`, `Y=#1,Z=0.667*#1`, `...,rot=30`. Required for
+    /// records with more than one component.
+    #[arg(long)]
+    axes: Option<AxisMap>,
+}
+
+/// The scenario and the solver settings.
+#[derive(Args)]
+struct RunArgs {
+    /// car, bus, truck, or a JSON file with custom vehicle parameters (see `presets`).
+    #[arg(long, default_value = "car")]
+    vehicle: String,
+    /// Intended speed [m/s], 0 to 40.
+    #[arg(long, default_value_t = 20.0)]
+    speed: f64,
+    /// Origin chainage of the centre of gravity [m].
+    #[arg(long, default_value_t = 0.0, conflicts_with = "origin_node")]
+    origin: f64,
+    /// Origin as a deck node number (1 = lowest chainage) instead of a chainage.
+    #[arg(long)]
+    origin_node: Option<usize>,
+    /// Travel towards decreasing chainage.
+    #[arg(long)]
+    reverse: bool,
+    /// Lateral position of the lane centre on the deck, +Y [m].
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    lane_offset: f64,
+    /// Record time [s] at which the vehicle is at its origin.
+    #[arg(long, default_value_t = 0.0)]
+    start_time: f64,
+    /// Length of the run [s] (default: to the end of the records).
+    #[arg(long)]
+    duration: Option<f64>,
+    /// Length [s] of the summary window after the ground motion's PGA.
+    #[arg(long, default_value_t = 5.0)]
+    window: f64,
+    /// Explicit summary window start, record time [s] (with --window-end).
+    #[arg(long, requires = "window_end")]
+    window_start: Option<f64>,
+    /// Explicit summary window end, record time [s].
+    #[arg(long, requires = "window_start")]
+    window_end: Option<f64>,
+    /// Time step [s].
+    #[arg(long, default_value_t = SolverOptions::default().dt_s)]
+    dt: f64,
+    /// Low-speed slip regularisation [m/s] (see docs/model.md).
+    #[arg(long, default_value_t = SolverOptions::default().low_speed_m_s)]
+    low_speed: f64,
+    /// Steps per --dt for a vehicle at rest (stick-slip friction).
+    #[arg(long, default_value_t = SolverOptions::default().rest_substeps)]
+    rest_substeps: usize,
+    /// Also write time histories as CSV to this file.
+    #[arg(long)]
+    history_csv: Option<PathBuf>,
+    /// Keep every n-th step in the time histories.
+    #[arg(long, default_value_t = 10)]
+    decimation: usize,
+    /// Channels of the time histories, comma-separated (default: all; see docs).
+    #[arg(long, value_delimiter = ',')]
+    channels: Vec<String>,
+}
+
+fn parse_selector(text: &str) -> Result<Selector, String> {
+    let text = text.trim();
+    match text.strip_prefix('#') {
+        Some(n) => match n.parse::<usize>() {
+            Ok(i) if i >= 1 => Ok(Selector::Index(i)),
+            _ => Err(format!("`{text}`: component numbers start at #1")),
+        },
+        None if text.is_empty() => Err("empty component name".into()),
+        None => Ok(Selector::Name(text.to_owned())),
+    }
+}
+
+fn parse_units(text: &str) -> Result<AccelUnits, String> {
+    AccelUnits::parse(text)
+        .ok_or_else(|| format!("`{text}`: units must be g, gal (cm/s^2) or m/s2"))
+}
+
+fn parse_format(text: &str) -> Result<MotionFormat, String> {
+    let known = [
+        ("at2", MotionFormat::PeerAt2),
+        ("peer", MotionFormat::PeerAt2),
+        ("knet", MotionFormat::Knet),
+        ("kiknet", MotionFormat::Knet),
+        ("cosmos", MotionFormat::Cosmos),
+        ("dmg", MotionFormat::DmgV2),
+        ("text", MotionFormat::PlainText),
+        ("csv", MotionFormat::Csv),
+        ("json", MotionFormat::Json),
+    ];
+    known
+        .iter()
+        .find(|(name, _)| name.eq_ignore_ascii_case(text))
+        .map(|(_, f)| *f)
+        .ok_or_else(|| {
+            let names: Vec<&str> = known.iter().map(|(n, _)| *n).collect();
+            format!("`{text}`: the formats are {}", names.join(", "))
+        })
+}
+
+fn vehicle_from_arg(arg: &str) -> Result<VehicleParams, String> {
+    if let Some(p) = Preset::from_name(arg) {
+        return Ok(VehicleParams::preset(p));
+    }
+    let bytes = load::read_file(std::path::Path::new(arg)).map_err(|e| {
+        format!("--vehicle: `{arg}` is not car, bus or truck, and not a readable file ({e})")
+    })?;
+    serde_json::from_slice(&bytes).map_err(|e| format!("{arg}: not a vehicle JSON document: {e}"))
+}
+
+impl RunArgs {
+    fn scenario(&self) -> Result<Scenario, String> {
+        let origin = self
+            .origin_node
+            .map_or(Origin::ChainageM(self.origin), Origin::DeckNode);
+        let mut scenario = Scenario::new(vehicle_from_arg(&self.vehicle)?, origin, self.speed);
+        if self.reverse {
+            scenario.travel = Travel::DecreasingChainage;
+        }
+        scenario.lane_offset_m = self.lane_offset;
+        scenario.start_time_s = self.start_time;
+        scenario.duration_s = self.duration;
+        scenario.window = match (self.window_start, self.window_end) {
+            (Some(start_s), Some(end_s)) => SummaryWindow::Explicit { start_s, end_s },
+            _ => SummaryWindow::AfterGroundPga {
+                duration_s: self.window,
+            },
+        };
+        Ok(scenario)
+    }
+
+    fn options(&self) -> SolverOptions {
+        SolverOptions {
+            dt_s: self.dt,
+            low_speed_m_s: self.low_speed,
+            rest_substeps: self.rest_substeps,
+        }
+    }
+
+    fn history(&self) -> Result<Option<HistoryRequest>, String> {
+        if self.history_csv.is_none() {
+            return Ok(None);
+        }
+        if self.decimation == 0 {
+            return Err("--decimation must be at least 1".into());
+        }
+        let channels = if self.channels.is_empty() {
+            Channel::ALL.to_vec()
+        } else {
+            self.channels
+                .iter()
+                .map(|name| {
+                    Channel::from_name(name.trim()).ok_or_else(|| {
+                        let all: Vec<&str> = Channel::ALL.iter().map(|c| c.name()).collect();
+                        format!(
+                            "--channels: no channel `{name}`; the channels are {}",
+                            all.join(", ")
+                        )
+                    })
+                })
+                .collect::<Result<_, _>>()?
+        };
+        Ok(Some(HistoryRequest {
+            decimation: self.decimation,
+            channels,
+        }))
+    }
+
+    /// Runs the scenario in `field`, writes the histories if asked, prints the summary.
+    fn run_in(&self, field: &ExcitationField) -> Result<(), String> {
+        let scenario = self.scenario()?;
+        let history = self.history()?;
+        let out = simulate(field, &scenario, &self.options(), history.as_ref())
+            .map_err(|e| e.to_string())?;
+        if let Some(path) = &self.history_csv {
+            std::fs::write(path, out.history.to_csv())
+                .map_err(|e| format!("{}: {e}", path.display()))?;
+        }
+        print_json(&out.summary)
+    }
+}
+
+fn print_json<T: serde::Serialize>(value: &T) -> Result<(), String> {
+    let text = serde_json::to_string_pretty(value).map_err(|e| e.to_string())?;
+    println!("{text}");
+    Ok(())
+}
+
+fn run(cli: Cli) -> Result<(), String> {
+    match cli.command {
+        Command::Presets => {
+            let presets: Vec<VehicleParams> =
+                Preset::ALL.into_iter().map(VehicleParams::preset).collect();
+            print_json(&presets)
+        }
+        Command::Demo { run } => run.run_in(&example_field()),
+        Command::Motion {
+            files,
+            format,
+            units,
+            dt,
+            components,
+            periods,
+            damping,
+        } => {
+            let options = ReadOptions {
+                format,
+                units,
+                dt_s: dt,
+            };
+            let records = load::read_records(&files, &options)?;
+            let periods = (!periods.is_empty()).then_some(periods);
+            print_json(&motion::measure(&records, &components, periods, damping)?)
+        }
+        Command::Simulate {
+            ground,
+            bridge,
+            bridge_format,
+            recorders,
+            relative,
+            bridge_units,
+            run,
+        } => {
+            let ground = GroundArgs {
+                files: ground.ground,
+                format: ground.ground_format,
+                units: ground.ground_units,
+                dt_s: ground.ground_dt,
+                axes: ground.axes,
+            };
+            let bridge = (!bridge.is_empty()).then_some(BridgeArgs {
+                files: bridge,
+                format: bridge_format,
+                recorders,
+                relative,
+                units: bridge_units,
+            });
+            let loaded = load_field(&ground, bridge.as_ref())?;
+            for note in &loaded.notes {
+                eprintln!("note: {note}");
+            }
+            let axes = ["X", "Y", "Z"];
+            for (axis, source) in axes.iter().zip(&loaded.mapping.sources) {
+                eprintln!(
+                    "note: deck {axis} <- {}",
+                    source.as_deref().unwrap_or("no motion")
+                );
+            }
+            run.run_in(&loaded.field)
+        }
+    }
+}
+
+/// Parses the command line, runs the command, and maps errors to exit code 1 with the
+/// message on stderr (2 for usage errors, from clap).
+pub fn main() -> ExitCode {
+    match run(Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

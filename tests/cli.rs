@@ -1,0 +1,283 @@
+//! The command line as a user runs it: the real binary, files written by the test (and
+//! the shared data when present), JSON on stdout, errors on stderr.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn quakedrive(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_quakedrive"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+fn json(out: &Output) -> serde_json::Value {
+    assert!(
+        out.status.success(),
+        "stderr: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("stdout is JSON")
+}
+
+fn stderr(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+#[test]
+fn demo_prints_a_risk_summary() {
+    let s = json(&quakedrive(&[
+        "demo",
+        "--vehicle",
+        "bus",
+        "--speed",
+        "14",
+        "--origin-node",
+        "23",
+    ]));
+    assert!(
+        s["max_lateral_displacement_window"]["value"]
+            .as_f64()
+            .unwrap()
+            > 0.0
+    );
+    assert_eq!(s["started_on_deck"], true);
+    let presets = json(&quakedrive(&["presets"]));
+    assert_eq!(presets.as_array().unwrap().len(), 3);
+}
+
+/// A small bridge written as files: 5 nodes over 100 m, a deck moving with twice the
+/// ground motion laterally, a one-component record in gal.
+fn write_case(dir: &Path) {
+    let dt = 0.01;
+    let n = 801;
+    let ground: Vec<f64> = (0..n)
+        .map(|k| {
+            let t = k as f64 * dt;
+            150.0 * (t / 2.0).min(1.0) * (std::f64::consts::TAU * 1.2 * t).sin()
+        })
+        .collect();
+    let mut record = String::from("# time [s], acceleration [gal]\n");
+    for (k, a) in ground.iter().enumerate() {
+        record.push_str(&format!("{:.2} {a:.6}\n", k as f64 * dt));
+    }
+    std::fs::write(dir.join("record.txt"), record).unwrap();
+    std::fs::write(
+        dir.join("nodes.csv"),
+        "node_id,x_m\n1,0\n2,25\n3,50\n4,75\n5,100\n",
+    )
+    .unwrap();
+    let mut deck = String::from("time");
+    for node in 1..=5 {
+        deck.push_str(&format!(",{node}_y"));
+    }
+    deck.push('\n');
+    for (k, a) in ground.iter().enumerate() {
+        deck.push_str(&format!("{:.2}", k as f64 * dt));
+        for node in 1..=5 {
+            let shape = (std::f64::consts::PI * (node - 1) as f64 / 4.0).sin();
+            deck.push_str(&format!(",{:.6}", 0.01 * a * (1.0 + shape)));
+        }
+        deck.push('\n');
+    }
+    std::fs::write(dir.join("deck.csv"), deck).unwrap();
+}
+
+#[test]
+fn simulate_reads_files_and_prints_the_summary() {
+    let dir = tempfile::tempdir().unwrap();
+    write_case(dir.path());
+    let p = |f: &str| dir.path().join(f).display().to_string();
+    let args = [
+        "simulate",
+        "--ground",
+        &p("record.txt"),
+        "--ground-units",
+        "gal",
+        "--bridge",
+        &p("nodes.csv"),
+        &p("deck.csv"),
+        "--vehicle",
+        "car",
+        "--speed",
+        "10",
+        "--origin",
+        "0",
+        "--history-csv",
+        &p("h.csv"),
+        "--channels",
+        "chainage_m,lat_disp_rel_m",
+    ];
+    let out = quakedrive(&args);
+    let s = json(&out);
+    assert!(s["max_lateral_displacement"]["value"].as_f64().unwrap() > 0.0);
+    // 8 s at 10 m/s from chainage 0: off the 100 m deck after 10 s, so still on it.
+    assert!(
+        (s["final_chainage_m"].as_f64().unwrap() - 80.0).abs() < 1.0,
+        "{s}"
+    );
+    let history = std::fs::read_to_string(p("h.csv")).unwrap();
+    assert!(
+        history.starts_with("t_s,chainage_m,lat_disp_rel_m\n"),
+        "{}",
+        &history[..60]
+    );
+    assert!(stderr(&out).contains("deck Y <- "), "{}", stderr(&out));
+}
+
+#[test]
+fn simulate_errors_name_the_problem() {
+    let dir = tempfile::tempdir().unwrap();
+    write_case(dir.path());
+    let p = |f: &str| dir.path().join(f).display().to_string();
+    // No units anywhere: refused, not guessed.
+    let out = quakedrive(&["simulate", "--ground", &p("record.txt")]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        stderr(&out).contains("record.txt") && stderr(&out).contains("units"),
+        "{}",
+        stderr(&out)
+    );
+    // A file that does not exist.
+    let out = quakedrive(&["simulate", "--ground", &p("nothing.at2")]);
+    assert!(stderr(&out).contains("nothing.at2"), "{}", stderr(&out));
+    // A bad axis mapping is a usage error.
+    let out = quakedrive(&["simulate", "--ground", &p("record.txt"), "--axes", "W=NS"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("X, Y or Z"), "{}", stderr(&out));
+    // A bad vehicle value names the field.
+    let out = quakedrive(&[
+        "simulate",
+        "--ground",
+        &p("record.txt"),
+        "--ground-units",
+        "gal",
+        "--speed",
+        "55",
+    ]);
+    assert!(
+        stderr(&out).contains("scenario.speed_m_s"),
+        "{}",
+        stderr(&out)
+    );
+}
+
+#[test]
+fn simulate_runs_the_papers_case_on_the_shared_bridge() {
+    let base = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data");
+    let bridge = base.join("bridges/cable-stayed-1330");
+    if !bridge.is_dir() {
+        eprintln!("skipping: ../shared/data/bridges not found");
+        return;
+    }
+    let s = |p: &Path| p.display().to_string();
+    let elcentro = s(&bridge.join("ground_motion/elcentro.txt"));
+    let out = quakedrive(&[
+        "simulate",
+        "--ground",
+        &elcentro,
+        "--ground-units",
+        "g",
+        "--axes",
+        "X=#1,Y=#1,Z=0.6666667*#1",
+        "--bridge",
+        &s(&bridge.join("nodes.csv")),
+        &s(&bridge.join("run_XYZ/deck_accel_X.out")),
+        &s(&bridge.join("run_XYZ/deck_accel_Y.out")),
+        &s(&bridge.join("run_XYZ/deck_accel_Z.out")),
+        "--vehicle",
+        "car",
+        "--speed",
+        "20",
+        "--origin",
+        "0",
+    ]);
+    let summary = json(&out);
+    assert!(
+        summary["max_lateral_displacement_window"]["value"]
+            .as_f64()
+            .unwrap()
+            > 1e-3,
+        "{summary}"
+    );
+    assert!(
+        (summary["ground_pga"]["value"].as_f64().unwrap() - 3.1276).abs() < 2e-3,
+        "{summary}"
+    );
+    assert!((summary["window_start_s"].as_f64().unwrap() - 2.02).abs() < 1e-9);
+}
+
+#[test]
+fn motion_describes_a_record_written_by_the_test() {
+    let dir = tempfile::tempdir().unwrap();
+    // A 2 Hz sine of 0.3 g for 4 s, one value per line, 100 samples/s.
+    let values: Vec<String> = (0..=400)
+        .map(|k| {
+            format!(
+                "{:.8}",
+                0.3 * (std::f64::consts::TAU * 2.0 * k as f64 * 0.01).sin()
+            )
+        })
+        .collect();
+    let path = dir.path().join("sine.txt");
+    std::fs::write(&path, values.join("\n")).unwrap();
+    let p = path.display().to_string();
+    let r = json(&quakedrive(&["motion", &p, "--units", "g", "--dt", "0.01"]));
+    let pga = r["pga_m_s2"].as_f64().unwrap();
+    // The samples straddle the crest: the largest is at t = 0.12 s.
+    let sampled_peak = 0.3 * 9.80665 * (std::f64::consts::TAU * 2.0 * 0.12).sin();
+    assert!(
+        (pga - sampled_peak).abs() < 1e-6 * pga,
+        "{pga} vs {sampled_peak}"
+    );
+    // Arias intensity of a sine: pi A^2 T / (4 g).
+    let arias = r["measures"]["components"][0]["arias_intensity_m_s"]
+        .as_f64()
+        .unwrap();
+    let a = 0.3 * 9.80665;
+    let expected = std::f64::consts::PI * a * a * 4.0 / (4.0 * 9.80665);
+    assert!(
+        (arias - expected).abs() < 1e-3 * expected,
+        "{arias} vs {expected}"
+    );
+    assert!(
+        r["jma_intensity"].is_null(),
+        "one component has no JMA intensity"
+    );
+    // Without dt the one-column file cannot be read, and the message says so.
+    let out = quakedrive(&["motion", &p, "--units", "g"]);
+    assert!(
+        stderr(&out).contains("sine.txt") && stderr(&out).contains("dt"),
+        "{}",
+        stderr(&out)
+    );
+}
+
+#[test]
+fn motion_gives_the_jma_intensity_of_kobe() {
+    let kobe =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/ground-motions/kobe-1995");
+    if !kobe.is_dir() {
+        eprintln!("skipping: ../shared/data/ground-motions not found");
+        return;
+    }
+    let f = |n: &str| kobe.join(n).display().to_string();
+    let r = json(&quakedrive(&[
+        "motion",
+        &f("RSN1106_KOBE_KJM000.AT2"),
+        &f("RSN1106_KOBE_KJM090.AT2"),
+        &f("RSN1106_KOBE_KJM-UP.AT2"),
+    ]));
+    // PGA from the data's README; JMA intensity and SI from pyshindo 0.3.2 on the same files.
+    assert!(
+        (r["pga_m_s2"].as_f64().unwrap() - 8.181).abs() < 2e-3,
+        "{}",
+        r["pga_m_s2"]
+    );
+    assert_eq!(r["jma_intensity"].as_f64(), Some(6.4));
+    assert_eq!(r["jma_class"], "6+");
+    let si = r["measures"]["si_horizontal_vector"]["si_cm_s"]
+        .as_f64()
+        .unwrap();
+    assert!((si - 127.197).abs() < 0.01, "{si}");
+}
