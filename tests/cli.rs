@@ -281,3 +281,33 @@ fn motion_gives_the_jma_intensity_of_kobe() {
         .unwrap();
     assert!((si - 127.197).abs() < 0.01, "{si}");
 }
+
+#[test]
+fn the_felt_excitation_is_measured_like_a_record() {
+    let r = json(&quakedrive(&[
+        "demo",
+        "--vehicle",
+        "truck",
+        "--speed",
+        "25",
+        "--felt-measures",
+    ]));
+    let felt = &r["felt_intensity"];
+    // Its PGA per axis is the summary's peak felt acceleration.
+    for axis in 0..3 {
+        let pga = felt["components"][axis]["pga_m_s2"]["value"]
+            .as_f64()
+            .unwrap();
+        let peak = r["peak_felt_accel_m_s2"][axis]["value"].as_f64().unwrap();
+        assert!(
+            (pga - peak).abs() <= 1e-12 * peak,
+            "axis {axis}: {pga} vs {peak}"
+        );
+    }
+    assert!(
+        felt["jma"]["reported"].as_f64().unwrap() > 4.0,
+        "{}",
+        felt["jma"]
+    );
+    assert!(r["max_lateral_displacement_window"]["value"].is_number());
+}

@@ -176,6 +176,10 @@ struct RunArgs {
     /// Channels of the time histories, comma-separated (default: all; see docs).
     #[arg(long, value_delimiter = ',')]
     channels: Vec<String>,
+    /// Also give the intensity measures (PGA, Arias, JMA intensity, SI ...) of the
+    /// excitation the vehicle actually felt, under `felt_intensity`.
+    #[arg(long)]
+    felt_measures: bool,
 }
 
 fn parse_selector(text: &str) -> Result<Selector, String> {
@@ -295,8 +299,37 @@ impl RunArgs {
             std::fs::write(path, out.history.to_csv())
                 .map_err(|e| format!("{}: {e}", path.display()))?;
         }
-        print_json(&out.summary)
+        let felt_intensity = if self.felt_measures {
+            // The same (deterministic) run again, keeping the felt excitation at every step.
+            let felt = HistoryRequest {
+                decimation: 1,
+                channels: vec![
+                    Channel::FeltAccelX,
+                    Channel::FeltAccelY,
+                    Channel::FeltAccelZ,
+                ],
+            };
+            let run = simulate(field, &scenario, &self.options(), Some(&felt))
+                .map_err(|e| e.to_string())?;
+            Some(motion::measure_felt(&run.history)?)
+        } else {
+            None
+        };
+        print_json(&SummaryOut {
+            summary: out.summary,
+            felt_intensity,
+        })
     }
+}
+
+/// What `simulate` and `demo` print: the risk summary, and on request the measures of
+/// the felt excitation.
+#[derive(serde::Serialize)]
+struct SummaryOut {
+    #[serde(flatten)]
+    summary: crate::sim::RiskSummary,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    felt_intensity: Option<crate::measures::RecordMeasures>,
 }
 
 fn print_json<T: serde::Serialize>(value: &T) -> Result<(), String> {

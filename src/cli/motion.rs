@@ -7,6 +7,7 @@ use crate::input::{Component, MotionFormat, Record};
 use crate::measures::{
     log_spaced_periods_s, record_measures_with, ComponentInput, MeasureOptions, RecordMeasures,
 };
+use crate::sim::{Channel, TimeHistory};
 
 /// One file as the user sees it.
 #[derive(Debug, Serialize)]
@@ -186,4 +187,34 @@ pub fn measure(
         measures,
         notes,
     })
+}
+
+/// The intensity measures of the excitation a vehicle felt (deck X, Y, Z at its centre
+/// of gravity), from a run's time histories kept at every step.
+pub fn measure_felt(history: &TimeHistory) -> Result<RecordMeasures, String> {
+    let dt = match history.t_s.as_slice() {
+        [a, b, ..] => b - a,
+        _ => return Err("the run is too short to measure what the vehicle felt".into()),
+    };
+    let names = [
+        ("felt_x", Channel::FeltAccelX, false),
+        ("felt_y", Channel::FeltAccelY, false),
+        ("felt_z", Channel::FeltAccelZ, true),
+    ];
+    let inputs: Vec<ComponentInput> = names
+        .iter()
+        .map(|(name, channel, vertical)| {
+            history
+                .channel(*channel)
+                .map(|accel_m_s2| ComponentInput {
+                    name,
+                    accel_m_s2,
+                    vertical: *vertical,
+                })
+                .ok_or_else(|| format!("the run did not keep {}", channel.name()))
+        })
+        .collect::<Result<_, _>>()?;
+    let periods = log_spaced_periods_s(0.02, 10.0, 50).map_err(|e| e.to_string())?;
+    record_measures_with(&inputs, dt, &periods, &MeasureOptions::default())
+        .map_err(|e| e.to_string())
 }
