@@ -12,6 +12,7 @@
 //! It exercises every part of the solver with a realistic kind of input; it is not a
 //! model of any real bridge.
 
+use crate::rng::Lcg;
 use crate::sim::linear::{GroundBodyTransfer, TransferState};
 use crate::sim::{DeckResponse, ExcitationField, GroundMotion, SimError};
 
@@ -36,20 +37,6 @@ pub fn example_chainages_m() -> Vec<f64> {
         x.push(last + dx);
     }
     x
-}
-
-/// Small deterministic generator (64-bit LCG) so that the example needs no crate and is
-/// identical on every platform.
-struct Lcg(u64);
-
-impl Lcg {
-    fn next_unit(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6_364_136_223_846_793_005)
-            .wrapping_add(1_442_695_040_888_963_407);
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
 }
 
 /// One component of the synthetic ground motion, scaled to `pga_m_s2`.

@@ -10,4 +10,5 @@ pub mod cli;
 pub mod example;
 pub mod input;
 pub mod measures;
+mod rng;
 pub mod sim;

@@ -184,12 +184,6 @@ mod tests {
     use super::*;
     use std::f64::consts::PI;
 
-    fn sine(n: usize, dt: f64, amp: f64, f_hz: f64) -> Vec<f64> {
-        (0..n)
-            .map(|i| amp * (2.0 * PI * f_hz * i as f64 * dt).sin())
-            .collect()
-    }
-
     #[test]
     fn sine_arias_is_analytic() {
         // I_a = π A² L / (4g) for a sine of whole cycles over L; the trapezoid sum of

@@ -286,12 +286,6 @@ mod tests {
     use super::*;
     use std::f64::consts::PI;
 
-    fn sine(n: usize, dt: f64, amp: f64, f_hz: f64) -> Vec<f64> {
-        (0..n)
-            .map(|i| amp * (2.0 * PI * f_hz * i as f64 * dt).sin())
-            .collect()
-    }
-
     #[test]
     fn pga_is_max_abs_and_earliest() {
         let a = [0.1, -0.5, 0.3, 0.5, -0.2];

@@ -22,6 +22,13 @@ pub(crate) fn assert_rel(actual: f64, expected: f64, tol: f64, what: &str) {
 
 /// Five sines under a build-up / strong / decay envelope (m/s²). Must stay identical to
 /// `synthetic_record` in `scripts/reference/measures/common.py`.
+/// `n` samples at `dt` of `amp · sin(2π f t)`.
+pub(crate) fn sine(n: usize, dt: f64, amp: f64, f_hz: f64) -> Vec<f64> {
+    (0..n)
+        .map(|i| amp * (std::f64::consts::TAU * f_hz * i as f64 * dt).sin())
+        .collect()
+}
+
 pub(crate) fn synthetic_record(n: usize, dt: f64, seed: u32) -> Vec<f64> {
     const FREQS: [f64; 5] = [0.3, 0.8, 1.7, 3.1, 6.3];
     const AMPS: [f64; 5] = [0.5, 1.0, 1.2, 0.8, 0.4];

@@ -705,18 +705,7 @@ impl ExcitationField {
 mod tests {
     use super::*;
 
-    /// Deterministic uniform numbers in [0, 1) (Knuth's MMIX LCG, top 53 bits).
-    struct Lcg(u64);
-
-    impl Lcg {
-        fn next_unit(&mut self) -> f64 {
-            self.0 = self
-                .0
-                .wrapping_mul(6_364_136_223_846_793_005)
-                .wrapping_add(1_442_695_040_888_963_407);
-            (self.0 >> 11) as f64 / (1u64 << 53) as f64
-        }
-    }
+    use crate::rng::Lcg;
 
     /// Node chainages with the paper's mix of 15 m, 7.5 m and 5 m spacings, starting
     /// off zero so that the chainage origin is not special.
