@@ -58,11 +58,8 @@ pub(crate) fn synthetic_record(n: usize, dt: f64, seed: u32) -> Vec<f64> {
 
 /// The shared real records, or `None` (after saying so) when this checkout has none.
 pub(crate) fn shared_dir() -> Option<PathBuf> {
-    let candidates = [
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/ground-motions"),
-        PathBuf::from("/work/shared/data/ground-motions"),
-    ];
-    let found = candidates.into_iter().find(|p| p.is_dir());
+    let found = Some(Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/ground-motions"))
+        .filter(|p| p.is_dir());
     if found.is_none() {
         println!("skipping: ../shared/data/ground-motions not found");
     }

@@ -1702,14 +1702,11 @@ mod tests {
     // ---- the shared cable-stayed bridge --------------------------------------------
 
     fn shared_dir() -> Option<PathBuf> {
-        let candidates = [
+        let found = Some(
             PathBuf::from(env!("CARGO_MANIFEST_DIR"))
                 .join("../shared/data/bridges/cable-stayed-1330"),
-            PathBuf::from("/work/shared/data/bridges/cable-stayed-1330"),
-        ];
-        let found = candidates
-            .into_iter()
-            .find(|p| p.join("nodes.csv").is_file());
+        )
+        .filter(|p| p.join("nodes.csv").is_file());
         if found.is_none() {
             eprintln!("skipping: ../shared/data/bridges not found");
         }

@@ -7,13 +7,10 @@ use std::path::PathBuf;
 use super::*;
 use crate::input::{AccelUnits, MotionFormat, ReadOptions, G_M_S2};
 
-/// The shared data folder: beside the crate (as in the main repository), else the
-/// absolute path of the workplace.
+/// The shared data folder beside the repository, when this checkout has one.
 fn shared_dir() -> Option<PathBuf> {
-    let beside = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/ground-motions");
-    [beside, PathBuf::from("/work/shared/data/ground-motions")]
-        .into_iter()
-        .find(|p| p.is_dir())
+    Some(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/ground-motions"))
+        .filter(|p| p.is_dir())
 }
 
 /// One row of the README's table.
