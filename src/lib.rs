@@ -11,4 +11,5 @@ pub mod example;
 pub mod input;
 pub mod measures;
 mod rng;
+pub mod service;
 pub mod sim;

@@ -97,6 +97,21 @@ enum Command {
     },
     /// Print the preset vehicles (car, bus, truck) as JSON.
     Presets,
+    /// Run the HTTP service on an embedded SQLite database in --data-dir.
+    Serve {
+        /// Address to listen on (port 0: any free port; the first line on stdout says which).
+        #[arg(long, env = "QUAKEDRIVE_LISTEN", default_value = "127.0.0.1:8080")]
+        listen: std::net::SocketAddr,
+        /// Directory of the embedded database (created when missing).
+        #[arg(long, env = "QUAKEDRIVE_DATA_DIR", default_value = "quakedrive-data")]
+        data_dir: PathBuf,
+        /// Jobs run at the same time (default: the number of cores).
+        #[arg(long, env = "QUAKEDRIVE_WORKERS")]
+        workers: Option<usize>,
+        /// Queued jobs accepted before submissions are answered 503.
+        #[arg(long, env = "QUAKEDRIVE_QUEUE_DEPTH", default_value_t = 10_000)]
+        queue_depth: u64,
+    },
 }
 
 /// Where the ground motion comes from.
@@ -346,6 +361,30 @@ fn run(cli: Cli) -> Result<(), String> {
             print_json(&presets)
         }
         Command::Demo { run } => run.run_in(&example_field()),
+        Command::Serve {
+            listen,
+            data_dir,
+            workers,
+            queue_depth,
+        } => {
+            tracing_subscriber::fmt()
+                .with_env_filter(
+                    tracing_subscriber::EnvFilter::try_from_default_env()
+                        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
+                )
+                .with_writer(std::io::stderr)
+                .init();
+            let workers = workers
+                .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+            let settings = crate::service::Settings {
+                listen,
+                data_dir,
+                workers,
+                queue_depth,
+            };
+            let runtime = tokio::runtime::Runtime::new().map_err(|e| e.to_string())?;
+            runtime.block_on(crate::service::run(settings))
+        }
         Command::Motion {
             files,
             format,

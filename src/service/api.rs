@@ -1,0 +1,193 @@
+//! The HTTP API: thin handlers (parse, call the store, map the error).
+
+use std::sync::atomic::Ordering;
+use std::sync::Arc;
+
+use axum::extract::rejection::JsonRejection;
+use axum::extract::{Path, State};
+use axum::http::{header, HeaderMap, StatusCode};
+use axum::response::{IntoResponse, Response};
+use axum::routing::{get, post};
+use axum::{Json, Router};
+use serde::Serialize;
+use serde_json::json;
+
+use super::error::ApiError;
+use super::request::SimulationRequest;
+use super::store::{Job, JobState};
+use super::worker::Shared;
+use crate::sim::{Preset, VehicleParams};
+
+/// Settings the handlers need.
+#[derive(Debug, Clone)]
+pub struct ApiState {
+    /// Store, field, workers.
+    pub shared: Arc<Shared>,
+    /// Most queued jobs accepted before answering 503.
+    pub queue_depth: u64,
+}
+
+/// The routes of the service.
+pub fn router(state: ApiState) -> Router {
+    Router::new()
+        .route("/healthz", get(healthz))
+        .route("/readyz", get(readyz))
+        .route("/v1/vehicles", get(vehicles))
+        .route("/v1/simulations", post(submit))
+        .route("/v1/simulations/{id}", get(status))
+        .route("/v1/simulations/{id}/result", get(result))
+        .route("/v1/simulations/{id}/cancel", post(cancel))
+        .with_state(state)
+}
+
+async fn healthz() -> &'static str {
+    "ok"
+}
+
+async fn readyz(State(state): State<ApiState>) -> Response {
+    let database = state.shared.store.ping().await;
+    let workers = state.shared.alive.load(Ordering::SeqCst);
+    let ready = database && workers > 0;
+    let status = if ready {
+        StatusCode::OK
+    } else {
+        StatusCode::SERVICE_UNAVAILABLE
+    };
+    (
+        status,
+        Json(json!({"ready": ready, "database": database, "workers": workers})),
+    )
+        .into_response()
+}
+
+async fn vehicles() -> Json<Vec<VehicleParams>> {
+    Json(Preset::ALL.into_iter().map(VehicleParams::preset).collect())
+}
+
+/// A job as answered, with its links.
+#[derive(Serialize)]
+struct JobOut {
+    #[serde(flatten)]
+    job: Job,
+    progress: f64,
+    links: serde_json::Value,
+}
+
+fn job_out(job: Job) -> JobOut {
+    let id = job.id.clone();
+    let progress = if job.runs_total > 0 {
+        job.runs_done as f64 / job.runs_total as f64
+    } else {
+        0.0
+    };
+    JobOut {
+        job,
+        progress,
+        links: json!({
+            "self": format!("/v1/simulations/{id}"),
+            "result": format!("/v1/simulations/{id}/result"),
+            "cancel": format!("/v1/simulations/{id}/cancel"),
+        }),
+    }
+}
+
+async fn submit(
+    State(state): State<ApiState>,
+    headers: HeaderMap,
+    body: Result<Json<SimulationRequest>, JsonRejection>,
+) -> Result<Response, ApiError> {
+    let Json(request) = body.map_err(|e| ApiError::BadRequest(e.body_text()))?;
+    let scenarios = request
+        .scenarios(&state.shared.example)
+        .map_err(ApiError::BadRequest)?;
+    let key = headers
+        .get("idempotency-key")
+        .map(|v| {
+            v.to_str()
+                .map_err(|_| ApiError::BadRequest("Idempotency-Key: not visible ASCII".into()))
+        })
+        .transpose()?;
+    let queued = state.shared.store.queued_count().await?;
+    if queued >= state.queue_depth {
+        return Err(ApiError::QueueFull(queued));
+    }
+    let text = serde_json::to_string(&request).map_err(|e| ApiError::Internal(e.to_string()))?;
+    // The job is in the database before the 202 is sent.
+    let (job, created) = state
+        .shared
+        .store
+        .insert_job(&text, scenarios.len(), key)
+        .await?;
+    if created {
+        state.shared.wake.notify_one();
+    }
+    let location = format!("/v1/simulations/{}", job.id);
+    let code = if created {
+        StatusCode::ACCEPTED
+    } else {
+        StatusCode::OK
+    };
+    Ok((code, [(header::LOCATION, location)], Json(job_out(job))).into_response())
+}
+
+async fn find(state: &ApiState, id: &str) -> Result<Job, ApiError> {
+    state
+        .shared
+        .store
+        .job(id)
+        .await?
+        .ok_or_else(|| ApiError::NotFound(format!("no simulation {id}")))
+}
+
+async fn status(
+    State(state): State<ApiState>,
+    Path(id): Path<String>,
+) -> Result<Json<JobOut>, ApiError> {
+    Ok(Json(job_out(find(&state, &id).await?)))
+}
+
+async fn result(
+    State(state): State<ApiState>,
+    Path(id): Path<String>,
+) -> Result<Response, ApiError> {
+    let job = find(&state, &id).await?;
+    if job.state != JobState::Succeeded {
+        return Err(ApiError::Conflict(format!(
+            "simulation {id} is {:?}, not succeeded: no result{}",
+            job.state,
+            job.error
+                .as_deref()
+                .map(|e| format!(" ({e})"))
+                .unwrap_or_default()
+        )));
+    }
+    let runs: Vec<serde_json::Value> = state
+        .shared
+        .store
+        .runs(&id)
+        .await?
+        .iter()
+        .map(|s| serde_json::from_str(s).map_err(|e| ApiError::Internal(e.to_string())))
+        .collect::<Result<_, _>>()?;
+    Ok(Json(json!({"simulation": job_out(job), "runs": runs})).into_response())
+}
+
+async fn cancel(
+    State(state): State<ApiState>,
+    Path(id): Path<String>,
+) -> Result<Response, ApiError> {
+    let job = find(&state, &id).await?;
+    if matches!(job.state, JobState::Succeeded | JobState::Failed) {
+        return Err(ApiError::Conflict(format!(
+            "simulation {id} has already ended ({:?})",
+            job.state
+        )));
+    }
+    let job = state
+        .shared
+        .store
+        .cancel(&id)
+        .await?
+        .ok_or_else(|| ApiError::NotFound(format!("no simulation {id}")))?;
+    Ok((StatusCode::ACCEPTED, Json(job_out(job))).into_response())
+}

@@ -1,0 +1,108 @@
+//! The networked service: an axum HTTP API over a durable job queue in SQLite, with
+//! workers inside the process running the solver off the async threads.
+//!
+//! What it offers today (issue 4 is under way): simulation jobs on the bundled
+//! example field, their status, results and cancellation, the vehicle presets, and
+//! `/healthz` and `/readyz`. Jobs are in the database before `202 Accepted` is sent;
+//! jobs left running by a crash run again on the next start.
+
+pub mod api;
+pub mod error;
+pub mod request;
+pub mod store;
+pub mod worker;
+
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::sync::atomic::AtomicUsize;
+use std::sync::Arc;
+
+use tokio::sync::{watch, Notify};
+
+use crate::example::example_field;
+use api::{router, ApiState};
+use store::Store;
+use worker::Shared;
+
+/// How the service runs.
+#[derive(Debug, Clone)]
+pub struct Settings {
+    /// Address to listen on.
+    pub listen: SocketAddr,
+    /// Directory of the embedded database.
+    pub data_dir: PathBuf,
+    /// Concurrent jobs.
+    pub workers: usize,
+    /// Most queued jobs before submissions get 503.
+    pub queue_depth: u64,
+}
+
+/// Runs the service until Ctrl-C or SIGTERM: stops taking requests, lets running jobs
+/// notice and re-queues them, then returns.
+pub async fn run(settings: Settings) -> Result<(), String> {
+    let store = Store::open(&settings.data_dir).await?;
+    let requeued = store.requeue_running().await.map_err(|e| e.to_string())?;
+    if requeued > 0 {
+        tracing::info!(
+            requeued,
+            "jobs left running by the previous process are queued again"
+        );
+    }
+    let example = Arc::new(
+        tokio::task::spawn_blocking(example_field)
+            .await
+            .map_err(|e| e.to_string())?,
+    );
+    let shared = Arc::new(Shared {
+        store,
+        example,
+        wake: Notify::new(),
+        alive: AtomicUsize::new(0),
+    });
+    let (stop_tx, stop_rx) = watch::channel(false);
+    let workers: Vec<_> = (0..settings.workers.max(1))
+        .map(|_| tokio::spawn(worker::worker(shared.clone(), stop_rx.clone())))
+        .collect();
+    let listener = tokio::net::TcpListener::bind(settings.listen)
+        .await
+        .map_err(|e| format!("cannot listen on {}: {e}", settings.listen))?;
+    let address = listener.local_addr().map_err(|e| e.to_string())?;
+    // The first line on stdout says where to connect (tests and scripts read it).
+    println!("listening on http://{address}");
+    tracing::info!(%address, data_dir = %settings.data_dir.display(), "quakedrive serving");
+    let app = router(ApiState {
+        shared,
+        queue_depth: settings.queue_depth,
+    });
+    axum::serve(listener, app)
+        .with_graceful_shutdown(shutdown_signal())
+        .await
+        .map_err(|e| e.to_string())?;
+    let _ = stop_tx.send(true);
+    for w in workers {
+        let _ = w.await;
+    }
+    tracing::info!("stopped");
+    Ok(())
+}
+
+async fn shutdown_signal() {
+    let ctrl_c = async {
+        let _ = tokio::signal::ctrl_c().await;
+    };
+    #[cfg(unix)]
+    let terminate = async {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut s) => {
+                s.recv().await;
+            }
+            Err(_) => std::future::pending::<()>().await,
+        }
+    };
+    #[cfg(not(unix))]
+    let terminate = std::future::pending::<()>();
+    tokio::select! {
+        _ = ctrl_c => {}
+        _ = terminate => {}
+    }
+}

@@ -1,0 +1,121 @@
+//! What a client submits, and its translation into solver scenarios.
+
+use serde::{Deserialize, Serialize};
+
+use crate::sim::{
+    ExcitationField, Origin, Preset, Scenario, SimError, SolverOptions, SummaryWindow, Travel,
+    VehicleParams,
+};
+
+/// Most vehicle runs one job may hold.
+pub const MAX_RUNS_PER_JOB: usize = 1000;
+
+/// The excitation a job runs in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FieldRef {
+    /// The bundled example: a synthetic earthquake on a 1330 m, 91-node deck.
+    Example,
+}
+
+/// A vehicle: a preset's name or every parameter (as `GET /v1/vehicles` lists them).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum VehicleSpec {
+    /// `"car"`, `"bus"` or `"truck"`.
+    Preset(String),
+    /// A custom vehicle.
+    Custom(Box<VehicleParams>),
+}
+
+/// One vehicle run of a job.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VehicleRun {
+    /// The vehicle.
+    pub vehicle: VehicleSpec,
+    /// Origin chainage of the centre of gravity [m] (or `origin_node`).
+    #[serde(default)]
+    pub origin_chainage_m: Option<f64>,
+    /// Origin as a deck node number, 1 = lowest chainage (or `origin_chainage_m`).
+    #[serde(default)]
+    pub origin_node: Option<usize>,
+    /// Intended speed [m/s], 0 to 40.
+    pub speed_m_s: f64,
+    /// Direction of travel (default: increasing chainage).
+    #[serde(default)]
+    pub travel: Travel,
+    /// Lateral position of the lane on the deck, +Y [m] (default 0).
+    #[serde(default)]
+    pub lane_offset_m: f64,
+    /// Record time at which the vehicle is at its origin [s] (default 0).
+    #[serde(default)]
+    pub start_time_s: f64,
+    /// Length of the run [s] (default: to the end of the excitation).
+    #[serde(default)]
+    pub duration_s: Option<f64>,
+    /// Summary window (default: ground PGA to PGA + 5 s).
+    #[serde(default)]
+    pub window: Option<SummaryWindow>,
+}
+
+/// A simulation job: vehicles in one excitation field.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimulationRequest {
+    /// The excitation.
+    pub field: FieldRef,
+    /// The runs, 1 to [`MAX_RUNS_PER_JOB`].
+    pub vehicles: Vec<VehicleRun>,
+    /// Solver settings (default: `SolverOptions::default()`).
+    #[serde(default)]
+    pub solver: Option<SolverOptions>,
+}
+
+impl SimulationRequest {
+    /// The scenarios of the request, each validated against `field`; the error names
+    /// the run (`vehicles[2].speed_m_s = 50 is invalid: ...`).
+    pub fn scenarios(&self, field: &ExcitationField) -> Result<Vec<Scenario>, String> {
+        if self.vehicles.is_empty() || self.vehicles.len() > MAX_RUNS_PER_JOB {
+            return Err(format!(
+                "vehicles: {} runs; a job holds 1 to {MAX_RUNS_PER_JOB}",
+                self.vehicles.len()
+            ));
+        }
+        let options = self.solver.unwrap_or_default();
+        options.validate().map_err(|e| e.to_string())?;
+        self.vehicles
+            .iter()
+            .enumerate()
+            .map(|(i, run)| {
+                let at = |e: String| format!("vehicles[{i}]: {e}");
+                let vehicle = match &run.vehicle {
+                    VehicleSpec::Preset(name) => Preset::from_name(name)
+                        .map(VehicleParams::preset)
+                        .ok_or_else(|| at(format!("vehicle `{name}` is not car, bus or truck")))?,
+                    VehicleSpec::Custom(params) => (**params).clone(),
+                };
+                let origin = match (run.origin_chainage_m, run.origin_node) {
+                    (Some(x), None) => Origin::ChainageM(x),
+                    (None, Some(n)) => Origin::DeckNode(n),
+                    (None, None) => Origin::ChainageM(0.0),
+                    (Some(_), Some(_)) => {
+                        return Err(at("give origin_chainage_m or origin_node, not both".into()))
+                    }
+                };
+                let mut scenario = Scenario::new(vehicle, origin, run.speed_m_s);
+                scenario.travel = run.travel;
+                scenario.lane_offset_m = run.lane_offset_m;
+                scenario.start_time_s = run.start_time_s;
+                scenario.duration_s = run.duration_s;
+                if let Some(w) = run.window {
+                    scenario.window = w;
+                }
+                scenario
+                    .validate(field)
+                    .map_err(|e: SimError| at(e.to_string()))?;
+                Ok(scenario)
+            })
+            .collect()
+    }
+}

@@ -1,0 +1,320 @@
+//! The durable store: jobs and their results in an embedded SQLite database (WAL mode).
+//!
+//! Every state change is one statement guarded by the state it expects, so a late
+//! writer (a worker whose job was cancelled or re-queued meanwhile) changes nothing.
+
+use std::path::Path;
+use std::str::FromStr;
+
+use serde::Serialize;
+use sqlx::sqlite::{SqliteConnectOptions, SqliteJournalMode, SqlitePoolOptions, SqliteSynchronous};
+use sqlx::{Row, SqlitePool};
+
+/// Where a job is in its life.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum JobState {
+    /// Accepted, waiting for a worker.
+    Queued,
+    /// A worker runs it.
+    Running,
+    /// Done; results stored.
+    Succeeded,
+    /// Ended with an error (stored).
+    Failed,
+    /// Cancelled by the client.
+    Cancelled,
+}
+
+impl JobState {
+    fn parse(text: &str) -> JobState {
+        match text {
+            "queued" => JobState::Queued,
+            "running" => JobState::Running,
+            "succeeded" => JobState::Succeeded,
+            "failed" => JobState::Failed,
+            _ => JobState::Cancelled,
+        }
+    }
+
+    /// Whether the job will not change any more.
+    pub fn is_final(self) -> bool {
+        matches!(
+            self,
+            JobState::Succeeded | JobState::Failed | JobState::Cancelled
+        )
+    }
+}
+
+/// A job as stored.
+#[derive(Debug, Clone, Serialize)]
+pub struct Job {
+    /// Its id.
+    pub id: String,
+    /// Its state.
+    pub state: JobState,
+    /// The accepted request (JSON text).
+    #[serde(skip)]
+    pub request: String,
+    /// When it was accepted (RFC 3339, UTC).
+    pub created_at: String,
+    /// When a worker last started it.
+    pub started_at: Option<String>,
+    /// When it ended.
+    pub finished_at: Option<String>,
+    /// How many times a worker started it (more than one after a crash).
+    pub attempts: i64,
+    /// Vehicle runs in the job.
+    pub runs_total: i64,
+    /// Vehicle runs finished.
+    pub runs_done: i64,
+    /// Whether the client asked to cancel it.
+    pub cancel_requested: bool,
+    /// Why it failed.
+    pub error: Option<String>,
+}
+
+/// Now, as RFC 3339 text in UTC.
+pub fn now_rfc3339() -> String {
+    time::OffsetDateTime::now_utc()
+        .format(&time::format_description::well_known::Rfc3339)
+        .unwrap_or_default()
+}
+
+/// The store.
+#[derive(Debug, Clone)]
+pub struct Store {
+    pool: SqlitePool,
+}
+
+fn job_from_row(row: &sqlx::sqlite::SqliteRow) -> Job {
+    Job {
+        id: row.get("id"),
+        state: JobState::parse(row.get::<String, _>("state").as_str()),
+        request: row.get("request"),
+        created_at: row.get("created_at"),
+        started_at: row.get("started_at"),
+        finished_at: row.get("finished_at"),
+        attempts: row.get("attempts"),
+        runs_total: row.get("runs_total"),
+        runs_done: row.get("runs_done"),
+        cancel_requested: row.get::<i64, _>("cancel_requested") != 0,
+        error: row.get("error"),
+    }
+}
+
+impl Store {
+    /// Opens (creating if needed) `quakedrive.sqlite` in `data_dir` and migrates it.
+    pub async fn open(data_dir: &Path) -> Result<Store, String> {
+        std::fs::create_dir_all(data_dir).map_err(|e| format!("{}: {e}", data_dir.display()))?;
+        let path = data_dir.join("quakedrive.sqlite");
+        let options = SqliteConnectOptions::from_str(&format!("sqlite://{}", path.display()))
+            .map_err(|e| e.to_string())?
+            .create_if_missing(true)
+            .journal_mode(SqliteJournalMode::Wal)
+            // WAL with NORMAL sync is durable across process crashes (the case that
+            // matters here); FULL would also survive power loss at a large write cost.
+            .synchronous(SqliteSynchronous::Normal)
+            .foreign_keys(true)
+            .busy_timeout(std::time::Duration::from_secs(5));
+        let pool = SqlitePoolOptions::new()
+            .max_connections(8)
+            .connect_with(options)
+            .await
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+        sqlx::migrate!("migrations/sqlite")
+            .run(&pool)
+            .await
+            .map_err(|e| format!("{}: migration failed: {e}", path.display()))?;
+        Ok(Store { pool })
+    }
+
+    /// Whether the database answers.
+    pub async fn ping(&self) -> bool {
+        sqlx::query("SELECT 1").execute(&self.pool).await.is_ok()
+    }
+
+    /// Jobs left running by a previous process go back to the queue (at-least-once).
+    pub async fn requeue_running(&self) -> Result<u64, sqlx::Error> {
+        let done = sqlx::query("UPDATE jobs SET state = 'queued' WHERE state = 'running'")
+            .execute(&self.pool)
+            .await?;
+        Ok(done.rows_affected())
+    }
+
+    /// Number of queued jobs.
+    pub async fn queued_count(&self) -> Result<u64, sqlx::Error> {
+        let n: i64 = sqlx::query_scalar("SELECT COUNT(*) FROM jobs WHERE state = 'queued'")
+            .fetch_one(&self.pool)
+            .await?;
+        Ok(n as u64)
+    }
+
+    /// Stores a new queued job; with an idempotency key already used, returns that
+    /// job instead (and `false`).
+    pub async fn insert_job(
+        &self,
+        request: &str,
+        runs_total: usize,
+        idempotency_key: Option<&str>,
+    ) -> Result<(Job, bool), sqlx::Error> {
+        if let Some(key) = idempotency_key {
+            if let Some(job) = self.job_by_key(key).await? {
+                return Ok((job, false));
+            }
+        }
+        let id = uuid::Uuid::new_v4().to_string();
+        let inserted = sqlx::query(
+            "INSERT INTO jobs (id, state, request, idempotency_key, created_at, runs_total)
+             VALUES (?1, 'queued', ?2, ?3, ?4, ?5) ON CONFLICT (idempotency_key) DO NOTHING",
+        )
+        .bind(&id)
+        .bind(request)
+        .bind(idempotency_key)
+        .bind(now_rfc3339())
+        .bind(runs_total as i64)
+        .execute(&self.pool)
+        .await?;
+        if inserted.rows_affected() == 0 {
+            // Lost a race with a retry carrying the same key: that one wins.
+            let key = idempotency_key.unwrap_or_default();
+            let job = self
+                .job_by_key(key)
+                .await?
+                .ok_or(sqlx::Error::RowNotFound)?;
+            return Ok((job, false));
+        }
+        let job = self.job(&id).await?.ok_or(sqlx::Error::RowNotFound)?;
+        Ok((job, true))
+    }
+
+    async fn job_by_key(&self, key: &str) -> Result<Option<Job>, sqlx::Error> {
+        let row = sqlx::query("SELECT * FROM jobs WHERE idempotency_key = ?1")
+            .bind(key)
+            .fetch_optional(&self.pool)
+            .await?;
+        Ok(row.as_ref().map(job_from_row))
+    }
+
+    /// One job.
+    pub async fn job(&self, id: &str) -> Result<Option<Job>, sqlx::Error> {
+        let row = sqlx::query("SELECT * FROM jobs WHERE id = ?1")
+            .bind(id)
+            .fetch_optional(&self.pool)
+            .await?;
+        Ok(row.as_ref().map(job_from_row))
+    }
+
+    /// Claims the oldest queued job for a worker. SQLite serialises writers, so the
+    /// single `UPDATE ... RETURNING` cannot hand one job to two workers.
+    pub async fn claim(&self) -> Result<Option<Job>, sqlx::Error> {
+        let row = sqlx::query(
+            "UPDATE jobs SET state = 'running', attempts = attempts + 1, started_at = ?1, runs_done = 0
+             WHERE id = (SELECT id FROM jobs WHERE state = 'queued' ORDER BY created_at, id LIMIT 1)
+             RETURNING *",
+        )
+        .bind(now_rfc3339())
+        .fetch_optional(&self.pool)
+        .await?;
+        Ok(row.as_ref().map(job_from_row))
+    }
+
+    /// Records the result of one run (idempotent: a re-run writes the same row).
+    pub async fn put_run(
+        &self,
+        job_id: &str,
+        run_index: usize,
+        summary: &str,
+        runs_done: usize,
+    ) -> Result<(), sqlx::Error> {
+        let mut tx = self.pool.begin().await?;
+        sqlx::query(
+            "INSERT OR REPLACE INTO run_results (job_id, run_index, summary) VALUES (?1, ?2, ?3)",
+        )
+        .bind(job_id)
+        .bind(run_index as i64)
+        .bind(summary)
+        .execute(&mut *tx)
+        .await?;
+        sqlx::query("UPDATE jobs SET runs_done = ?2 WHERE id = ?1 AND state = 'running'")
+            .bind(job_id)
+            .bind(runs_done as i64)
+            .execute(&mut *tx)
+            .await?;
+        tx.commit().await
+    }
+
+    /// Ends a running job; a job no longer running (cancelled meanwhile) is left alone.
+    pub async fn finish(
+        &self,
+        id: &str,
+        state: JobState,
+        error: Option<&str>,
+    ) -> Result<bool, sqlx::Error> {
+        let state = match state {
+            JobState::Succeeded => "succeeded",
+            JobState::Failed => "failed",
+            JobState::Cancelled => "cancelled",
+            JobState::Queued | JobState::Running => "queued",
+        };
+        let done = sqlx::query("UPDATE jobs SET state = ?2, finished_at = ?3, error = ?4 WHERE id = ?1 AND state = 'running'")
+            .bind(id)
+            .bind(state)
+            .bind(now_rfc3339())
+            .bind(error)
+            .execute(&self.pool)
+            .await?;
+        Ok(done.rows_affected() == 1)
+    }
+
+    /// Asks a job to stop: a queued one is cancelled at once, a running one when its
+    /// worker next looks. Returns the job after the request.
+    pub async fn cancel(&self, id: &str) -> Result<Option<Job>, sqlx::Error> {
+        sqlx::query(
+            "UPDATE jobs SET cancel_requested = 1,
+                 state = CASE WHEN state = 'queued' THEN 'cancelled' ELSE state END,
+                 finished_at = CASE WHEN state = 'queued' THEN ?2 ELSE finished_at END
+             WHERE id = ?1",
+        )
+        .bind(id)
+        .bind(now_rfc3339())
+        .execute(&self.pool)
+        .await?;
+        self.job(id).await
+    }
+
+    /// Whether the client asked to cancel `id`.
+    pub async fn cancel_requested(&self, id: &str) -> Result<bool, sqlx::Error> {
+        let flag: Option<i64> =
+            sqlx::query_scalar("SELECT cancel_requested FROM jobs WHERE id = ?1")
+                .bind(id)
+                .fetch_optional(&self.pool)
+                .await?;
+        Ok(flag.unwrap_or(1) != 0)
+    }
+
+    /// The stored run summaries of a job, in run order (JSON texts).
+    pub async fn runs(&self, id: &str) -> Result<Vec<String>, sqlx::Error> {
+        sqlx::query_scalar("SELECT summary FROM run_results WHERE job_id = ?1 ORDER BY run_index")
+            .bind(id)
+            .fetch_all(&self.pool)
+            .await
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::now_rfc3339;
+
+    #[test]
+    fn timestamps_are_rfc3339_utc() {
+        let t = now_rfc3339();
+        assert!(
+            t.starts_with("20") && t.ends_with('Z') && &t[10..11] == "T",
+            "{t}"
+        );
+        assert!(
+            time::OffsetDateTime::parse(&t, &time::format_description::well_known::Rfc3339).is_ok()
+        );
+    }
+}

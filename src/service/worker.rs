@@ -1,0 +1,166 @@
+//! Workers: claim queued jobs, run them off the async threads, store every run's
+//! result, and honour cancellation and shutdown.
+
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
+
+use tokio::sync::{watch, Notify};
+
+use super::request::SimulationRequest;
+use super::store::{Job, JobState, Store};
+use crate::sim::{ExcitationField, Simulation, SolverOptions};
+
+/// Steps between two looks at the cancel flag inside a run.
+const STEPS_PER_CHECK: usize = 2000;
+
+/// What the workers share with the API.
+#[derive(Debug)]
+pub struct Shared {
+    /// The store.
+    pub store: Store,
+    /// The bundled example field, built once.
+    pub example: Arc<ExcitationField>,
+    /// Wakes an idle worker when a job is submitted.
+    pub wake: Notify,
+    /// Workers currently alive.
+    pub alive: AtomicUsize,
+}
+
+/// Runs one worker until `shutdown` turns true.
+pub async fn worker(shared: Arc<Shared>, mut shutdown: watch::Receiver<bool>) {
+    shared.alive.fetch_add(1, Ordering::SeqCst);
+    loop {
+        if *shutdown.borrow() {
+            break;
+        }
+        match shared.store.claim().await {
+            Ok(Some(job)) => run_job(&shared, job, shutdown.clone()).await,
+            Ok(None) => {
+                // Woken by a submission, or a slow poll in case a wake was missed.
+                tokio::select! {
+                    _ = shared.wake.notified() => {}
+                    _ = tokio::time::sleep(Duration::from_secs(1)) => {}
+                    _ = shutdown.changed() => {}
+                }
+            }
+            Err(e) => {
+                tracing::error!(error = %e, "claiming a job failed");
+                tokio::time::sleep(Duration::from_secs(1)).await;
+            }
+        }
+    }
+    shared.alive.fetch_sub(1, Ordering::SeqCst);
+}
+
+/// Runs a claimed job to its end (or to cancellation, failure or shutdown).
+async fn run_job(shared: &Arc<Shared>, job: Job, mut shutdown: watch::Receiver<bool>) {
+    let id = job.id.clone();
+    tracing::info!(job = %id, attempt = job.attempts, "job started");
+    let request: SimulationRequest = match serde_json::from_str(&job.request) {
+        Ok(r) => r,
+        Err(e) => {
+            fail(shared, &id, &format!("stored request unreadable: {e}")).await;
+            return;
+        }
+    };
+    let field = shared.example.clone();
+    let scenarios = match request.scenarios(&field) {
+        Ok(s) => s,
+        Err(e) => {
+            fail(shared, &id, &e).await;
+            return;
+        }
+    };
+    let options = request.solver.unwrap_or_default();
+    let stop = Arc::new(AtomicBool::new(false));
+    // Cancellation and shutdown reach the running job through one flag, checked
+    // every few thousand steps: well within a second.
+    let watcher = {
+        let (store, stop, id) = (shared.store.clone(), stop.clone(), id.clone());
+        let mut shutdown = shutdown.clone();
+        tokio::spawn(async move {
+            loop {
+                tokio::select! {
+                    _ = tokio::time::sleep(Duration::from_millis(200)) => {}
+                    _ = shutdown.changed() => {}
+                }
+                if *shutdown.borrow() || store.cancel_requested(&id).await.unwrap_or(false) {
+                    stop.store(true, Ordering::SeqCst);
+                    return;
+                }
+            }
+        })
+    };
+    let mut outcome = Ok(());
+    for (index, scenario) in scenarios.into_iter().enumerate() {
+        let (field, stop_flag) = (field.clone(), stop.clone());
+        let run =
+            tokio::task::spawn_blocking(move || run_one(&field, &scenario, &options, &stop_flag))
+                .await;
+        match run {
+            Ok(Ok(Some(summary))) => {
+                if let Err(e) = shared.store.put_run(&id, index, &summary, index + 1).await {
+                    outcome = Err(format!("storing run {index}: {e}"));
+                    break;
+                }
+            }
+            Ok(Ok(None)) => {
+                outcome = Err(String::new());
+                break;
+            }
+            Ok(Err(e)) => {
+                outcome = Err(format!("run {index}: {e}"));
+                break;
+            }
+            Err(e) => {
+                outcome = Err(format!("run {index} panicked: {e}"));
+                break;
+            }
+        }
+    }
+    watcher.abort();
+    let result = match outcome {
+        Ok(()) => shared.store.finish(&id, JobState::Succeeded, None).await,
+        Err(e) if e.is_empty() => {
+            if *shutdown.borrow_and_update() {
+                // Put it back: the next start runs it again (results are rewritten).
+                tracing::info!(job = %id, "shutting down: job re-queued");
+                shared.store.finish(&id, JobState::Queued, None).await
+            } else {
+                tracing::info!(job = %id, "job cancelled");
+                shared.store.finish(&id, JobState::Cancelled, None).await
+            }
+        }
+        Err(e) => shared.store.finish(&id, JobState::Failed, Some(&e)).await,
+    };
+    if let Err(e) = result {
+        tracing::error!(job = %id, error = %e, "recording the end of a job failed");
+    }
+    tracing::info!(job = %id, "job ended");
+}
+
+async fn fail(shared: &Arc<Shared>, id: &str, error: &str) {
+    tracing::warn!(job = %id, error, "job failed");
+    if let Err(e) = shared.store.finish(id, JobState::Failed, Some(error)).await {
+        tracing::error!(job = %id, error = %e, "recording a failure failed");
+    }
+}
+
+/// One vehicle run on a blocking thread; `None` when stopped.
+fn run_one(
+    field: &ExcitationField,
+    scenario: &crate::sim::Scenario,
+    options: &SolverOptions,
+    stop: &AtomicBool,
+) -> Result<Option<String>, String> {
+    let mut sim = Simulation::new(field, scenario, options, None).map_err(|e| e.to_string())?;
+    while sim.advance(STEPS_PER_CHECK) {
+        if stop.load(Ordering::Relaxed) {
+            return Ok(None);
+        }
+    }
+    serde_json::to_string(&sim.finish().summary)
+        .map(Some)
+        .map_err(|e| e.to_string())
+}
