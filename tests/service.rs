@@ -333,3 +333,241 @@ fn jobs_survive_a_crash_of_the_server() {
         "the interrupted job ran again: {first}"
     );
 }
+
+/// A record (two columns: time, gal) and a 5-node deck over 100 m (wide CSV, lateral
+/// only), written by the test.
+fn write_inputs(dir: &Path) {
+    let dt = 0.01;
+    let ground: Vec<f64> = (0..601)
+        .map(|k| {
+            let t = k as f64 * dt;
+            120.0 * (t / 2.0).min(1.0) * (std::f64::consts::TAU * 1.3 * t).sin()
+        })
+        .collect();
+    let mut record = String::from("# time [s], acceleration [gal]\n");
+    let mut deck = String::from("time,1_y,2_y,3_y,4_y,5_y\n");
+    for (k, a) in ground.iter().enumerate() {
+        let t = k as f64 * dt;
+        record.push_str(&format!("{t:.2} {a:.6}\n"));
+        deck.push_str(&format!("{t:.2}"));
+        for node in 0..5 {
+            let shape = (std::f64::consts::PI * node as f64 / 4.0).sin();
+            deck.push_str(&format!(",{:.6}", 0.01 * a * (1.0 + shape)));
+        }
+        deck.push('\n');
+    }
+    std::fs::write(dir.join("record.txt"), record).unwrap();
+    std::fs::write(dir.join("deck.csv"), deck).unwrap();
+    std::fs::write(
+        dir.join("nodes.csv"),
+        "node_id,x_m\n1,0\n2,25\n3,50\n4,75\n5,100\n",
+    )
+    .unwrap();
+}
+
+#[test]
+fn uploaded_inputs_run_like_the_same_files_on_the_command_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let files = tempfile::tempdir().unwrap();
+    write_inputs(files.path());
+    let s = Server::start(dir.path(), &[]);
+    let c = client();
+    let record = std::fs::read(files.path().join("record.txt")).unwrap();
+    let r = c
+        .post(s.url("/v1/ground-motions?units=gal&name=test%20record"))
+        .body(record)
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 201, "{}", r.text().unwrap());
+    let gm: Value = r.json().unwrap();
+    let gm_id = gm["ground_motion"]["id"].as_str().unwrap().to_owned();
+    assert_eq!(gm["ground_motion"]["dt_s"], 0.01);
+    let got: Value = c
+        .get(s.url(&format!("/v1/ground-motions/{gm_id}")))
+        .send()
+        .unwrap()
+        .json()
+        .unwrap();
+    assert!(
+        (got["measures"]["pga_m_s2"].as_f64().unwrap() - 1.2).abs() < 0.01,
+        "{}",
+        got["measures"]["pga_m_s2"]
+    );
+    let series: Value = c
+        .get(s.url(&format!("/v1/ground-motions/{gm_id}/series")))
+        .send()
+        .unwrap()
+        .json()
+        .unwrap();
+    assert_eq!(series["y_m_s2"].as_array().unwrap().len(), 601);
+    let list: Value = c
+        .get(s.url("/v1/ground-motions?limit=10"))
+        .send()
+        .unwrap()
+        .json()
+        .unwrap();
+    assert_eq!(list["items"].as_array().unwrap().len(), 1);
+
+    let form = reqwest::blocking::multipart::Form::new()
+        .file("nodes", files.path().join("nodes.csv"))
+        .unwrap()
+        .file("file", files.path().join("deck.csv"))
+        .unwrap();
+    let r = c
+        .post(s.url(&format!("/v1/bridge-responses?ground_motion={gm_id}")))
+        .multipart(form)
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 201, "{}", r.text().unwrap());
+    let br: Value = r.json().unwrap();
+    let br_id = br["bridge_response"]["id"].as_str().unwrap().to_owned();
+    assert_eq!(br["bridge_response"]["nodes"], 5);
+
+    // Scenarios are checked against the stored deck: it has 5 nodes.
+    let beyond = json!({"field": {"ground_motion": gm_id, "bridge_response": br_id},
+                        "vehicles": [{"vehicle": "car", "speed_m_s": 10.0, "origin_node": 6}]});
+    let (code, problem) = submit(&c, &s, &beyond);
+    assert_eq!(code, 400);
+    assert!(
+        problem["detail"].as_str().unwrap().contains("nodes 1..=5"),
+        "{problem}"
+    );
+    let body = json!({"field": {"ground_motion": gm_id, "bridge_response": br_id},
+                      "vehicles": [{"vehicle": "car", "speed_m_s": 10.0}]});
+    let (code, job) = submit(&c, &s, &body);
+    assert_eq!(code, 202, "{job}");
+    let id = job["id"].as_str().unwrap();
+    wait_for(&c, &s, id, "succeeded", Duration::from_secs(20));
+    let result: Value = c
+        .get(s.url(&format!("/v1/simulations/{id}/result")))
+        .send()
+        .unwrap()
+        .json()
+        .unwrap();
+
+    // The same files through the command-line loader give the same run, bit for bit.
+    use quakedrive::cli::load::{load_field, BridgeArgs, GroundArgs};
+    use quakedrive::input::bridge::files::DeckFileOptions;
+    let loaded = load_field(
+        &GroundArgs {
+            files: vec![files.path().join("record.txt")],
+            format: None,
+            units: Some(quakedrive::input::AccelUnits::Gal),
+            dt_s: None,
+            axes: None,
+        },
+        Some(&BridgeArgs {
+            files: vec![
+                files.path().join("nodes.csv"),
+                files.path().join("deck.csv"),
+            ],
+            options: DeckFileOptions::default(),
+        }),
+    )
+    .unwrap();
+    let scenario = Scenario::new(
+        VehicleParams::preset(Preset::Car),
+        Origin::ChainageM(0.0),
+        10.0,
+    );
+    let direct = simulate(&loaded.field, &scenario, &SolverOptions::default(), None)
+        .unwrap()
+        .summary;
+    assert_eq!(
+        result["runs"][0]["max_lateral_displacement_window"]["value"]
+            .as_f64()
+            .unwrap(),
+        direct.max_lateral_displacement_window.value
+    );
+
+    // In use by a bridge response: the ground motion cannot be deleted.
+    let r = c
+        .delete(s.url(&format!("/v1/ground-motions/{gm_id}")))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 409);
+    // Restarted, everything is still there.
+    drop(s);
+    let s = Server::start(dir.path(), &[]);
+    let again: Value = c
+        .get(s.url(&format!("/v1/simulations/{id}/result")))
+        .send()
+        .unwrap()
+        .json()
+        .unwrap();
+    assert_eq!(again["runs"], result["runs"]);
+}
+
+#[test]
+fn bad_uploads_name_the_problem() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = Server::start(dir.path(), &["--upload-limit-mib", "1"]);
+    let c = client();
+    let post = |query: &str, body: Vec<u8>| {
+        let r = c
+            .post(s.url(&format!("/v1/ground-motions{query}")))
+            .body(body)
+            .send()
+            .unwrap();
+        let code = r.status().as_u16();
+        (code, r.text().unwrap())
+    };
+    let two_col = b"0.00 1.0\n0.01 2.0\n0.02 3.0\n0.03 1.0\n".to_vec();
+    let cases: Vec<(&str, Vec<u8>, u16, &str)> = vec![
+        ("", two_col.clone(), 400, "units"),
+        ("?units=furlongs", two_col.clone(), 400, "units: `furlongs`"),
+        ("?units=g&format=cobol", two_col.clone(), 400, "format"),
+        ("?units=g&format=text", b"0.00 1.0\n0.01 nan\n0.02 3.0\n".to_vec(), 400, "line 2"),
+        ("?units=g", Vec::new(), 400, "empty"),
+        (
+            "",
+            b"PEER NGA\nevent\nACCELERATION TIME SERIES IN UNITS OF G\nNPTS=   10, DT=   .0100 SEC\n0.1 0.2 0.3\n".to_vec(),
+            400,
+            "10",
+        ),
+        ("?units=g", vec![b'1'; 2 * 1024 * 1024], 413, ""),
+        ("?units=g&axes=W%3DNS", two_col.clone(), 400, "axes"),
+        ("?units=g&bogus=1", two_col.clone(), 400, "bogus"),
+    ];
+    for (query, body, status, expected) in cases {
+        let (code, text) = post(query, body);
+        assert_eq!(code, status, "{query}: {text}");
+        assert!(text.contains(expected), "{query}: {text}");
+    }
+    let r = c
+        .post(s.url("/v1/bridge-responses?ground_motion=nope"))
+        .body("x")
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 400);
+    assert!(r.text().unwrap().contains("no ground motion nope"));
+    for path in [
+        "/v1/ground-motions/nope",
+        "/v1/ground-motions/nope/series",
+        "/v1/bridge-responses/nope",
+    ] {
+        assert_eq!(
+            c.get(s.url(path)).send().unwrap().status().as_u16(),
+            404,
+            "{path}"
+        );
+    }
+    assert_eq!(
+        c.delete(s.url("/v1/ground-motions/nope"))
+            .send()
+            .unwrap()
+            .status()
+            .as_u16(),
+        404
+    );
+    let body = json!({"field": {"ground_motion": "nope"}, "vehicles": [{"vehicle": "car", "speed_m_s": 5.0}]});
+    let (code, problem) = submit(&c, &s, &body);
+    assert_eq!(code, 400);
+    assert!(
+        problem["detail"]
+            .as_str()
+            .unwrap()
+            .contains("no ground motion nope"),
+        "{problem}"
+    );
+}

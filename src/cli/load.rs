@@ -4,10 +4,8 @@ use std::path::{Path, PathBuf};
 
 use crate::input::assemble::excitation_field;
 use crate::input::axes::{AxisMap, MappingReport};
-use crate::input::bridge::{
-    read_json, read_node_table, read_opensees, read_wide_csv, AccelReference, DeckRecording,
-    OpenSeesFile, OpenSeesOptions, RecorderLayout, WideCsvOptions,
-};
+use crate::input::bridge::files::{read_deck_files, DeckFileOptions, NamedText};
+use crate::input::bridge::DeckRecording;
 use crate::input::motion::read_record;
 use crate::input::{AccelUnits, Component, InputError, MotionFormat, ReadOptions, Record};
 use crate::sim::ExcitationField;
@@ -59,61 +57,13 @@ pub fn components(records: &[(String, Record)]) -> Vec<Component> {
         .collect()
 }
 
-/// How the deck response files are written.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum BridgeFormat {
-    /// OpenSees `Node` recorder output (one direction per file).
-    Opensees,
-    /// Wide CSV: time, then `<node>_<x|y|z|rx>` columns.
-    Csv,
-    /// JSON (see the readers' documentation).
-    Json,
-}
-
 /// What the command line says about the bridge.
 #[derive(Debug, Clone)]
 pub struct BridgeArgs {
     /// Node table, then response files.
     pub files: Vec<PathBuf>,
-    /// Format of the response files (from the extension when not given).
-    pub format: Option<BridgeFormat>,
-    /// OpenSees recorder commands, one per response file in order.
-    pub recorders: Vec<String>,
-    /// Whether the accelerations are relative to the ground.
-    pub relative: bool,
-    /// Units of the deck accelerations.
-    pub units: Option<AccelUnits>,
-}
-
-/// The direction an OpenSees file holds, from a name ending in `_X`, `_Y`, `_Z` (or
-/// `_RX`, or `dof1`..`dof4`).
-fn dof_from_name(path: &Path) -> Option<u8> {
-    let stem = path.file_stem()?.to_str()?.to_ascii_lowercase();
-    let ends = |s: &str| stem.ends_with(s);
-    if ends("_rx") || ends("dof4") {
-        Some(4)
-    } else if ends("_x") || ends("dof1") {
-        Some(1)
-    } else if ends("_y") || ends("dof2") {
-        Some(2)
-    } else if ends("_z") || ends("dof3") {
-        Some(3)
-    } else {
-        None
-    }
-}
-
-fn guess_format(path: &Path) -> BridgeFormat {
-    match path
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase)
-        .as_deref()
-    {
-        Some("csv") => BridgeFormat::Csv,
-        Some("json") => BridgeFormat::Json,
-        _ => BridgeFormat::Opensees,
-    }
+    /// Format, recorder commands, reference and units of the response files.
+    pub options: DeckFileOptions,
 }
 
 /// Reads the node table and the deck response files.
@@ -124,78 +74,23 @@ pub fn read_bridge(args: &BridgeArgs) -> Result<DeckRecording, String> {
     if responses.is_empty() {
         return Err("--bridge needs at least one response file after the node table".into());
     }
-    let format = args.format.unwrap_or_else(|| guess_format(&responses[0]));
-    let reference = if args.relative {
-        AccelReference::Relative
-    } else {
-        AccelReference::Absolute
-    };
-    let table_name = table.display().to_string();
-    if format == BridgeFormat::Json {
-        let [file] = responses else {
-            return Err("a JSON deck response is one file (its nodes are inside it)".into());
-        };
-        let name = file.display().to_string();
-        return read_json(&read_text(file)?, &name).map_err(|e| e.to_string());
-    }
-    let nodes = read_node_table(&read_text(table)?, &table_name).map_err(|e| e.to_string())?;
-    match format {
-        BridgeFormat::Csv => {
-            let [file] = responses else {
-                return Err("a wide-CSV deck response is one file".into());
-            };
-            let options = WideCsvOptions {
-                reference,
-                units: args.units,
-            };
-            read_wide_csv(
-                &read_text(file)?,
-                &file.display().to_string(),
-                &nodes,
-                &options,
-            )
-            .map_err(|e| e.to_string())
-        }
-        BridgeFormat::Opensees => {
-            if !args.recorders.is_empty() && args.recorders.len() != responses.len() {
-                return Err(format!(
-                    "{} --recorder commands for {} response files: give one per file, in the same order",
-                    args.recorders.len(),
-                    responses.len()
-                ));
-            }
-            let texts: Vec<(String, String)> = responses
-                .iter()
-                .map(|p| Ok((p.display().to_string(), read_text(p)?)))
-                .collect::<Result<_, String>>()?;
-            let node_order: Vec<String> = nodes.iter().map(|n| n.id.clone()).collect();
-            let mut files = Vec::with_capacity(texts.len());
-            for (i, (name, text)) in texts.iter().enumerate() {
-                let layout = match args.recorders.get(i) {
-                    Some(command) => {
-                        RecorderLayout::from_command(command, name).map_err(|e| e.to_string())?
-                    }
-                    None => {
-                        let dof = dof_from_name(&responses[i]).ok_or_else(|| {
-                            format!(
-                                "{name}: cannot tell its direction; name it *_X, *_Y, *_Z (or *_RX), \
-                                 or give its OpenSees recorder command with --recorder"
-                            )
-                        })?;
-                        RecorderLayout::explicit(node_order.clone(), vec![dof], true)
-                    }
-                };
-                files.push(OpenSeesFile::new(text, name, layout));
-            }
-            let options = OpenSeesOptions {
-                reference: Some(reference),
-                units: args.units,
-                ..OpenSeesOptions::default()
-            };
-            read_opensees(&files, &nodes, &options).map_err(|e| e.to_string())
-        }
-        BridgeFormat::Json => unreachable!("handled above"),
-    }
+    let table = (table.display().to_string(), read_text(table)?);
+    let texts: Vec<(String, String)> = responses
+        .iter()
+        .map(|p| Ok((p.display().to_string(), read_text(p)?)))
+        .collect::<Result<_, String>>()?;
+    let named: Vec<NamedText> = texts
+        .iter()
+        .map(|(name, text)| NamedText { name, text })
+        .collect();
+    read_deck_files(
+        Some(NamedText {
+            name: &table.0,
+            text: &table.1,
+        }),
+        &named,
+        &args.options,
+    )
 }
 
 /// What the command line says about the ground motion.

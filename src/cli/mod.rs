@@ -3,7 +3,6 @@
 //! prints JSON on stdout (notes and errors on stderr).
 
 pub mod load;
-pub mod motion;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -12,12 +11,13 @@ use clap::{Args, Parser, Subcommand};
 
 use crate::example::example_field;
 use crate::input::axes::{AxisMap, Selector};
+use crate::input::bridge::files::{DeckFileOptions, DeckFormat};
 use crate::input::{AccelUnits, MotionFormat, ReadOptions};
 use crate::sim::{
     simulate, Channel, ExcitationField, HistoryRequest, Origin, Preset, Scenario, SolverOptions,
     SummaryWindow, Travel, VehicleParams,
 };
-use load::{load_field, BridgeArgs, BridgeFormat, GroundArgs};
+use load::{load_field, BridgeArgs, GroundArgs};
 
 #[derive(Parser)]
 #[command(
@@ -53,7 +53,7 @@ enum Command {
         /// Format of the deck response files (default: from the extension; .out and .txt
         /// are OpenSees).
         #[arg(long, value_enum)]
-        bridge_format: Option<BridgeFormat>,
+        bridge_format: Option<DeckFormat>,
         /// OpenSees recorder command of each response file, in order (gives the node
         /// order, the direction and whether -timeSeries made them absolute).
         #[arg(long = "recorder", value_name = "COMMAND")]
@@ -111,6 +111,9 @@ enum Command {
         /// Queued jobs accepted before submissions are answered 503.
         #[arg(long, env = "QUAKEDRIVE_QUEUE_DEPTH", default_value_t = 10_000)]
         queue_depth: u64,
+        /// Largest upload (request body) [MiB].
+        #[arg(long, env = "QUAKEDRIVE_UPLOAD_LIMIT_MIB", default_value_t = 256)]
+        upload_limit_mib: usize,
     },
 }
 
@@ -215,25 +218,7 @@ fn parse_units(text: &str) -> Result<AccelUnits, String> {
 }
 
 fn parse_format(text: &str) -> Result<MotionFormat, String> {
-    let known = [
-        ("at2", MotionFormat::PeerAt2),
-        ("peer", MotionFormat::PeerAt2),
-        ("knet", MotionFormat::Knet),
-        ("kiknet", MotionFormat::Knet),
-        ("cosmos", MotionFormat::Cosmos),
-        ("dmg", MotionFormat::DmgV2),
-        ("text", MotionFormat::PlainText),
-        ("csv", MotionFormat::Csv),
-        ("json", MotionFormat::Json),
-    ];
-    known
-        .iter()
-        .find(|(name, _)| name.eq_ignore_ascii_case(text))
-        .map(|(_, f)| *f)
-        .ok_or_else(|| {
-            let names: Vec<&str> = known.iter().map(|(n, _)| *n).collect();
-            format!("`{text}`: the formats are {}", names.join(", "))
-        })
+    MotionFormat::parse(text)
 }
 
 fn vehicle_from_arg(arg: &str) -> Result<VehicleParams, String> {
@@ -326,7 +311,7 @@ impl RunArgs {
             };
             let run = simulate(field, &scenario, &self.options(), Some(&felt))
                 .map_err(|e| e.to_string())?;
-            Some(motion::measure_felt(&run.history)?)
+            Some(crate::input::describe::measure_felt(&run.history)?)
         } else {
             None
         };
@@ -366,6 +351,7 @@ fn run(cli: Cli) -> Result<(), String> {
             data_dir,
             workers,
             queue_depth,
+            upload_limit_mib,
         } => {
             tracing_subscriber::fmt()
                 .with_env_filter(
@@ -381,6 +367,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 data_dir,
                 workers,
                 queue_depth,
+                upload_limit_bytes: upload_limit_mib.saturating_mul(1024 * 1024),
             };
             let runtime = tokio::runtime::Runtime::new().map_err(|e| e.to_string())?;
             runtime.block_on(crate::service::run(settings))
@@ -401,7 +388,12 @@ fn run(cli: Cli) -> Result<(), String> {
             };
             let records = load::read_records(&files, &options)?;
             let periods = (!periods.is_empty()).then_some(periods);
-            print_json(&motion::measure(&records, &components, periods, damping)?)
+            print_json(&crate::input::describe::measure(
+                &records,
+                &components,
+                periods,
+                damping,
+            )?)
         }
         Command::Simulate {
             ground,
@@ -421,10 +413,12 @@ fn run(cli: Cli) -> Result<(), String> {
             };
             let bridge = (!bridge.is_empty()).then_some(BridgeArgs {
                 files: bridge,
-                format: bridge_format,
-                recorders,
-                relative,
-                units: bridge_units,
+                options: DeckFileOptions {
+                    format: bridge_format,
+                    recorders,
+                    relative,
+                    units: bridge_units,
+                },
             });
             let loaded = load_field(&ground, bridge.as_ref())?;
             for note in &loaded.notes {

@@ -14,11 +14,11 @@ use crate::sim::{DeckResponse, ExcitationField, GroundMotion};
 /// * A recording that starts later than t = 0 (an OpenSees recorder without the initial
 ///   `record`) starts with the structure at rest: the missing leading rows are the
 ///   ground motion. A start that is not a whole number of steps is refused.
-pub fn deck_response(
+pub fn absolute_deck(
     recording: &DeckRecording,
     ground: &GroundMotion,
     file: &str,
-) -> Result<(DeckResponse, Vec<String>), InputError> {
+) -> Result<(AbsoluteDeck, Vec<String>), InputError> {
     let n = recording.n_nodes();
     let dt = recording.dt_s;
     let mut notes = recording.notes.clone();
@@ -72,16 +72,62 @@ pub fn deck_response(
     if recording.reference == AccelReference::Relative {
         notes.push("relative accelerations: the ground motion was added".into());
     }
-    let chainage: Vec<f64> = recording.nodes.iter().map(|node| node.chainage_m).collect();
-    let to_input = |e: crate::sim::SimError| InputError::in_file(file, e.to_string());
-    let mut deck =
-        DeckResponse::new(chainage, dt, &axes[0], &axes[1], &axes[2]).map_err(to_input)?;
-    if let Some(rx) = &recording.accel_rx_rad_s2 {
+    let chainage_m: Vec<f64> = recording.nodes.iter().map(|node| node.chainage_m).collect();
+    let torsion = recording.accel_rx_rad_s2.as_ref().map(|rx| {
         let mut full = vec![0.0; lead_rows * n];
         full.extend_from_slice(rx);
-        deck = deck.with_torsion(&full).map_err(to_input)?;
+        full
+    });
+    Ok((
+        AbsoluteDeck {
+            chainage_m,
+            dt_s: dt,
+            steps,
+            accel: axes,
+            torsion,
+        },
+        notes,
+    ))
+}
+
+/// A deck response in absolute accelerations from t = 0: what the solver and the store
+/// take.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AbsoluteDeck {
+    /// Node chainages [m], increasing.
+    pub chainage_m: Vec<f64>,
+    /// Time step [s].
+    pub dt_s: f64,
+    /// Time steps.
+    pub steps: usize,
+    /// X, Y, Z accelerations, steps x nodes each (step k, node j at k * nodes + j) [m/s^2].
+    pub accel: [Vec<f64>; 3],
+    /// Torsional acceleration about X, laid out alike [rad/s^2], when supplied.
+    pub torsion: Option<Vec<f64>>,
+}
+
+impl AbsoluteDeck {
+    /// The solver's deck response; the error names `file`.
+    pub fn deck_response(&self, file: &str) -> Result<DeckResponse, InputError> {
+        let to_input = |e: crate::sim::SimError| InputError::in_file(file, e.to_string());
+        let [x, y, z] = &self.accel;
+        let deck =
+            DeckResponse::new(self.chainage_m.clone(), self.dt_s, x, y, z).map_err(to_input)?;
+        match &self.torsion {
+            Some(rx) => deck.with_torsion(rx).map_err(to_input),
+            None => Ok(deck),
+        }
     }
-    Ok((deck, notes))
+}
+
+/// [`absolute_deck`] as the solver's deck response.
+pub fn deck_response(
+    recording: &DeckRecording,
+    ground: &GroundMotion,
+    file: &str,
+) -> Result<(DeckResponse, Vec<String>), InputError> {
+    let (deck, notes) = absolute_deck(recording, ground, file)?;
+    Ok((deck.deck_response(file)?, notes))
 }
 
 /// The excitation field of a deck recording under `ground` (or of the road alone).

@@ -9,6 +9,7 @@
 pub mod assemble;
 pub mod axes;
 pub mod bridge;
+pub mod describe;
 pub mod motion;
 
 use serde::{Deserialize, Serialize};
@@ -93,6 +94,33 @@ pub enum MotionFormat {
     Csv,
     /// JSON.
     Json,
+}
+
+impl MotionFormat {
+    /// The names a user may give a format by, with the format.
+    pub const NAMES: [(&'static str, MotionFormat); 9] = [
+        ("at2", MotionFormat::PeerAt2),
+        ("peer", MotionFormat::PeerAt2),
+        ("knet", MotionFormat::Knet),
+        ("kiknet", MotionFormat::Knet),
+        ("cosmos", MotionFormat::Cosmos),
+        ("dmg", MotionFormat::DmgV2),
+        ("text", MotionFormat::PlainText),
+        ("csv", MotionFormat::Csv),
+        ("json", MotionFormat::Json),
+    ];
+
+    /// Parses one of [`MotionFormat::NAMES`] (any case); the error lists them.
+    pub fn parse(text: &str) -> Result<MotionFormat, String> {
+        Self::NAMES
+            .iter()
+            .find(|(name, _)| name.eq_ignore_ascii_case(text.trim()))
+            .map(|(_, f)| *f)
+            .ok_or_else(|| {
+                let names: Vec<&str> = Self::NAMES.iter().map(|(n, _)| *n).collect();
+                format!("`{text}`: the formats are {}", names.join(", "))
+            })
+    }
 }
 
 /// What the file says about where and when it was recorded.

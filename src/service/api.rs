@@ -15,7 +15,8 @@ use serde_json::json;
 use super::error::ApiError;
 use super::request::SimulationRequest;
 use super::store::{Job, JobState};
-use super::worker::Shared;
+use super::uploads;
+use super::worker::{FieldError, Shared};
 use crate::sim::{Preset, VehicleParams};
 
 /// Settings the handlers need.
@@ -25,6 +26,8 @@ pub struct ApiState {
     pub shared: Arc<Shared>,
     /// Most queued jobs accepted before answering 503.
     pub queue_depth: u64,
+    /// Largest request body [bytes].
+    pub upload_limit_bytes: usize,
 }
 
 /// The routes of the service.
@@ -37,6 +40,30 @@ pub fn router(state: ApiState) -> Router {
         .route("/v1/simulations/{id}", get(status))
         .route("/v1/simulations/{id}/result", get(result))
         .route("/v1/simulations/{id}/cancel", post(cancel))
+        .route(
+            "/v1/ground-motions",
+            post(uploads::upload_ground_motion).get(uploads::list_ground_motions),
+        )
+        .route(
+            "/v1/ground-motions/{id}",
+            get(uploads::get_ground_motion).delete(uploads::delete_ground_motion),
+        )
+        .route(
+            "/v1/ground-motions/{id}/series",
+            get(uploads::get_ground_motion_series),
+        )
+        .route(
+            "/v1/bridge-responses",
+            post(uploads::upload_bridge_response),
+        )
+        .route(
+            "/v1/bridge-responses/{id}",
+            get(uploads::get_bridge_response),
+        )
+        // Records and deck responses are large; JSON requests stay small.
+        .layer(axum::extract::DefaultBodyLimit::max(
+            state.upload_limit_bytes,
+        ))
         .with_state(state)
 }
 
@@ -97,9 +124,15 @@ async fn submit(
     body: Result<Json<SimulationRequest>, JsonRejection>,
 ) -> Result<Response, ApiError> {
     let Json(request) = body.map_err(|e| ApiError::BadRequest(e.body_text()))?;
-    let scenarios = request
-        .scenarios(&state.shared.example)
-        .map_err(ApiError::BadRequest)?;
+    let field = state
+        .shared
+        .field(&request.field)
+        .await
+        .map_err(|e| match e {
+            FieldError::Client(m) => ApiError::BadRequest(m),
+            FieldError::Store(e) => e.into(),
+        })?;
+    let scenarios = request.scenarios(&field).map_err(ApiError::BadRequest)?;
     let key = headers
         .get("idempotency-key")
         .map(|v| {
@@ -116,7 +149,7 @@ async fn submit(
     let (job, created) = state
         .shared
         .store
-        .insert_job(&text, scenarios.len(), key)
+        .insert_job(&text, scenarios.len(), key, request.field.inputs())
         .await?;
     if created {
         state.shared.wake.notify_one();

@@ -17,6 +17,9 @@ pub enum ApiError {
     /// 409: the resource is not in a state that allows this.
     #[error("{0}")]
     Conflict(String),
+    /// 413: the request body is larger than the upload limit.
+    #[error("{0}")]
+    TooLarge(String),
     /// 503: the queue is full; retry after the given seconds.
     #[error("the job queue is full ({0} jobs waiting); retry later")]
     QueueFull(u64),
@@ -46,6 +49,7 @@ impl IntoResponse for ApiError {
             ApiError::BadRequest(_) => (StatusCode::BAD_REQUEST, "Bad request"),
             ApiError::NotFound(_) => (StatusCode::NOT_FOUND, "Not found"),
             ApiError::Conflict(_) => (StatusCode::CONFLICT, "Conflict"),
+            ApiError::TooLarge(_) => (StatusCode::PAYLOAD_TOO_LARGE, "Payload too large"),
             ApiError::QueueFull(_) => (StatusCode::SERVICE_UNAVAILABLE, "Queue full"),
             ApiError::Internal(e) => {
                 tracing::error!(error = %e, "internal error");

@@ -1,15 +1,18 @@
 //! The networked service: an axum HTTP API over a durable job queue in SQLite, with
 //! workers inside the process running the solver off the async threads.
 //!
-//! What it offers today (issue 4 is under way): simulation jobs on the bundled
-//! example field, their status, results and cancellation, the vehicle presets, and
-//! `/healthz` and `/readyz`. Jobs are in the database before `202 Accepted` is sent;
-//! jobs left running by a crash run again on the next start.
+//! What it offers today (issue 4 is under way): uploads of ground motions and bridge
+//! deck responses (stored as binary arrays), simulation jobs on them or on the bundled
+//! example, their status, results and cancellation, the vehicle presets, and `/healthz`
+//! and `/readyz`. Jobs are in the database before `202 Accepted` is sent; jobs left
+//! running by a crash run again on the next start.
 
 pub mod api;
 pub mod error;
+pub mod inputs;
 pub mod request;
 pub mod store;
+pub mod uploads;
 pub mod worker;
 
 use std::net::SocketAddr;
@@ -35,6 +38,8 @@ pub struct Settings {
     pub workers: usize,
     /// Most queued jobs before submissions get 503.
     pub queue_depth: u64,
+    /// Largest request body (uploads) [bytes].
+    pub upload_limit_bytes: usize,
 }
 
 /// Runs the service until Ctrl-C or SIGTERM: stops taking requests, lets running jobs
@@ -58,6 +63,7 @@ pub async fn run(settings: Settings) -> Result<(), String> {
         example,
         wake: Notify::new(),
         alive: AtomicUsize::new(0),
+        fields: inputs::FieldCache::default(),
     });
     let (stop_tx, stop_rx) = watch::channel(false);
     let workers: Vec<_> = (0..settings.workers.max(1))
@@ -73,6 +79,7 @@ pub async fn run(settings: Settings) -> Result<(), String> {
     let app = router(ApiState {
         shared,
         queue_depth: settings.queue_depth,
+        upload_limit_bytes: settings.upload_limit_bytes,
     });
     axum::serve(listener, app)
         .with_graceful_shutdown(shutdown_signal())

@@ -10,12 +10,42 @@ use crate::sim::{
 /// Most vehicle runs one job may hold.
 pub const MAX_RUNS_PER_JOB: usize = 1000;
 
-/// The excitation a job runs in.
+/// A field known by name.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
-pub enum FieldRef {
+pub enum NamedField {
     /// The bundled example: a synthetic earthquake on a 1330 m, 91-node deck.
     Example,
+}
+
+/// The excitation a job runs in: `"example"`, or `{"ground_motion": ID}` for a road, or
+/// `{"ground_motion": ID, "bridge_response": ID}` for a bridge.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum FieldRef {
+    /// A field known by name.
+    Named(NamedField),
+    /// Uploaded inputs.
+    Stored {
+        /// The free-field ground motion (the whole road, or off the deck).
+        ground_motion: String,
+        /// The deck's response to that ground motion; none for a road.
+        #[serde(default)]
+        bridge_response: Option<String>,
+    },
+}
+
+impl FieldRef {
+    /// The stored inputs it uses.
+    pub fn inputs(&self) -> (Option<&str>, Option<&str>) {
+        match self {
+            FieldRef::Named(_) => (None, None),
+            FieldRef::Stored {
+                ground_motion,
+                bridge_response,
+            } => (Some(ground_motion), bridge_response.as_deref()),
+        }
+    }
 }
 
 /// A vehicle: a preset's name or every parameter (as `GET /v1/vehicles` lists them).

@@ -129,6 +129,11 @@ impl Store {
         Ok(Store { pool })
     }
 
+    /// The connection pool (for the other tables' queries).
+    pub(crate) fn pool(&self) -> &SqlitePool {
+        &self.pool
+    }
+
     /// Whether the database answers.
     pub async fn ping(&self) -> bool {
         sqlx::query("SELECT 1").execute(&self.pool).await.is_ok()
@@ -157,6 +162,7 @@ impl Store {
         request: &str,
         runs_total: usize,
         idempotency_key: Option<&str>,
+        inputs: (Option<&str>, Option<&str>),
     ) -> Result<(Job, bool), sqlx::Error> {
         if let Some(key) = idempotency_key {
             if let Some(job) = self.job_by_key(key).await? {
@@ -165,14 +171,16 @@ impl Store {
         }
         let id = uuid::Uuid::new_v4().to_string();
         let inserted = sqlx::query(
-            "INSERT INTO jobs (id, state, request, idempotency_key, created_at, runs_total)
-             VALUES (?1, 'queued', ?2, ?3, ?4, ?5) ON CONFLICT (idempotency_key) DO NOTHING",
+            "INSERT INTO jobs (id, state, request, idempotency_key, created_at, runs_total, ground_motion_id, bridge_response_id)
+             VALUES (?1, 'queued', ?2, ?3, ?4, ?5, ?6, ?7) ON CONFLICT (idempotency_key) DO NOTHING",
         )
         .bind(&id)
         .bind(request)
         .bind(idempotency_key)
         .bind(now_rfc3339())
         .bind(runs_total as i64)
+        .bind(inputs.0)
+        .bind(inputs.1)
         .execute(&self.pool)
         .await?;
         if inserted.rows_affected() == 0 {

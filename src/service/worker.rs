@@ -7,7 +7,8 @@ use std::time::Duration;
 
 use tokio::sync::{watch, Notify};
 
-use super::request::SimulationRequest;
+use super::inputs::FieldCache;
+use super::request::{FieldRef, NamedField, SimulationRequest};
 use super::store::{Job, JobState, Store};
 use crate::sim::{ExcitationField, Simulation, SolverOptions};
 
@@ -25,6 +26,79 @@ pub struct Shared {
     pub wake: Notify,
     /// Workers currently alive.
     pub alive: AtomicUsize,
+    /// Fields built from stored inputs.
+    pub fields: FieldCache,
+}
+
+impl Shared {
+    /// The excitation field a job names, from the cache or the store. The error is for
+    /// the client (an unknown id, a bridge response of another ground motion).
+    pub async fn field(&self, field: &FieldRef) -> Result<Arc<ExcitationField>, FieldError> {
+        let (ground_motion, bridge_response) = match field {
+            FieldRef::Named(NamedField::Example) => return Ok(self.example.clone()),
+            FieldRef::Stored {
+                ground_motion,
+                bridge_response,
+            } => (ground_motion, bridge_response),
+        };
+        let key = format!(
+            "{ground_motion}/{}",
+            bridge_response.as_deref().unwrap_or("")
+        );
+        if let Some(f) = self.fields.get(&key) {
+            return Ok(f);
+        }
+        let ground = self
+            .store
+            .ground_motion_series(ground_motion)
+            .await?
+            .ok_or_else(|| {
+                FieldError::Client(format!(
+                    "field.ground_motion: no ground motion {ground_motion}"
+                ))
+            })?;
+        let deck = match bridge_response {
+            None => None,
+            Some(id) => {
+                let (under, deck) = self.store.bridge_deck(id).await?.ok_or_else(|| {
+                    FieldError::Client(format!("field.bridge_response: no bridge response {id}"))
+                })?;
+                if &under != ground_motion {
+                    return Err(FieldError::Client(format!(
+                        "field.bridge_response: {id} is the deck's response to ground motion {under}, not {ground_motion}"
+                    )));
+                }
+                Some(deck)
+            }
+        };
+        let field = Arc::new(ExcitationField::new(ground, deck));
+        self.fields.put(key, field.clone());
+        Ok(field)
+    }
+}
+
+/// Why a job's field cannot be had.
+#[derive(Debug)]
+pub enum FieldError {
+    /// The request names inputs that do not fit (client error).
+    Client(String),
+    /// The store failed.
+    Store(sqlx::Error),
+}
+
+impl From<sqlx::Error> for FieldError {
+    fn from(e: sqlx::Error) -> Self {
+        FieldError::Store(e)
+    }
+}
+
+impl std::fmt::Display for FieldError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            FieldError::Client(m) => f.write_str(m),
+            FieldError::Store(e) => write!(f, "store: {e}"),
+        }
+    }
 }
 
 /// Runs one worker until `shutdown` turns true.
@@ -64,7 +138,13 @@ async fn run_job(shared: &Arc<Shared>, job: Job, mut shutdown: watch::Receiver<b
             return;
         }
     };
-    let field = shared.example.clone();
+    let field = match shared.field(&request.field).await {
+        Ok(f) => f,
+        Err(e) => {
+            fail(shared, &id, &e.to_string()).await;
+            return;
+        }
+    };
     let scenarios = match request.scenarios(&field) {
         Ok(s) => s,
         Err(e) => {

@@ -14,6 +14,7 @@
 //! Axes are those of the deck: X along the deck (increasing chainage), Y lateral, Z
 //! vertical. Mapping a model's global axes onto these is the caller's job.
 
+pub mod files;
 pub mod json;
 pub mod nodes;
 pub mod opensees;

@@ -488,7 +488,13 @@ pub(crate) fn time_grid(t: &[f64]) -> Grid {
             step: t[at] - t[at - 1],
             dt,
         },
-        None => Grid::Uniform { dt, t0: t[0] },
+        None => {
+            // The mean step over the whole column, to 10 significant digits: a column
+            // written as 0.00, 0.02, 0.04 ... gives dt = 0.02, not 0.019999999999999574.
+            let mean = (t[t.len() - 1] - t[0]) / (t.len() - 1) as f64;
+            let dt = format!("{mean:.9e}").parse().unwrap_or(mean);
+            Grid::Uniform { dt, t0: t[0] }
+        }
     }
 }
 

@@ -1,4 +1,5 @@
-//! `quakedrive motion`: what a record is, the way engineers describe it.
+//! Describing a record the way engineers do: which files, which components, and every
+//! intensity measure (used by `quakedrive motion` and the service).
 
 use serde::Serialize;
 
