@@ -17,7 +17,15 @@ struct Server {
 }
 
 impl Server {
+    /// In the development mode (no API keys needed).
     fn start(data_dir: &Path, extra: &[&str]) -> Server {
+        let mut args = vec!["--allow-anonymous"];
+        args.extend_from_slice(extra);
+        Server::start_with_keys(data_dir, &args)
+    }
+
+    /// Requiring API keys.
+    fn start_with_keys(data_dir: &Path, extra: &[&str]) -> Server {
         let mut child = Command::new(env!("CARGO_BIN_EXE_quakedrive"))
             .args(["serve", "--listen", "127.0.0.1:0", "--data-dir"])
             .arg(data_dir)
@@ -570,4 +578,172 @@ fn bad_uploads_name_the_problem() {
             .contains("no ground motion nope"),
         "{problem}"
     );
+}
+
+fn create_key(data_dir: &Path, name: &str) -> String {
+    let out = Command::new(env!("CARGO_BIN_EXE_quakedrive"))
+        .args(["keys", "create", "--name", name, "--data-dir"])
+        .arg(data_dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(
+        lines.len(),
+        1,
+        "the key is the only line on stdout: {text:?}"
+    );
+    lines[0].to_owned()
+}
+
+#[test]
+fn api_keys_separate_tenants() {
+    let dir = tempfile::tempdir().unwrap();
+    let alice = create_key(dir.path(), "alice");
+    let bob = create_key(dir.path(), "bob");
+    assert_ne!(alice, bob);
+    let s = Server::start_with_keys(dir.path(), &[]);
+    let c = client();
+    let body = json!({"field": "example", "vehicles": [{"vehicle": "car", "speed_m_s": 10.0}]});
+    // No key, a malformed header, an unknown key: 401 with a problem document.
+    let r = c.post(s.url("/v1/simulations")).json(&body).send().unwrap();
+    assert_eq!(r.status().as_u16(), 401);
+    assert_eq!(r.headers()["www-authenticate"], "Bearer");
+    assert!(r.text().unwrap().contains("quakedrive keys create"));
+    let r = c
+        .post(s.url("/v1/simulations"))
+        .header("Authorization", "Basic x")
+        .json(&body)
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 401);
+    let r = c
+        .post(s.url("/v1/simulations"))
+        .bearer_auth("qd_not_a_key")
+        .json(&body)
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 401);
+    // Health and the presets need no key.
+    assert_eq!(
+        c.get(s.url("/healthz")).send().unwrap().status().as_u16(),
+        200
+    );
+    assert_eq!(
+        c.get(s.url("/v1/vehicles"))
+            .send()
+            .unwrap()
+            .status()
+            .as_u16(),
+        200
+    );
+
+    let r = c
+        .post(s.url("/v1/simulations"))
+        .bearer_auth(&alice)
+        .json(&body)
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 202);
+    let job: Value = r.json().unwrap();
+    let id = job["id"].as_str().unwrap();
+    let mine = c
+        .get(s.url(&format!("/v1/simulations/{id}")))
+        .bearer_auth(&alice)
+        .send()
+        .unwrap();
+    assert_eq!(mine.status().as_u16(), 200);
+    // Bob cannot see, read or cancel Alice's job: it does not exist for him.
+    for path in [
+        format!("/v1/simulations/{id}"),
+        format!("/v1/simulations/{id}/result"),
+    ] {
+        assert_eq!(
+            c.get(s.url(&path))
+                .bearer_auth(&bob)
+                .send()
+                .unwrap()
+                .status()
+                .as_u16(),
+            404,
+            "{path}"
+        );
+    }
+    let r = c
+        .post(s.url(&format!("/v1/simulations/{id}/cancel")))
+        .bearer_auth(&bob)
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 404);
+    // Nor her ground motions.
+    let r = c
+        .post(s.url("/v1/ground-motions?units=g&dt_s=0.01"))
+        .bearer_auth(&alice)
+        .body("0.1\n0.2\n-0.1\n0.05\n")
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 201);
+    let gm: Value = r.json().unwrap();
+    let gm_id = gm["ground_motion"]["id"].as_str().unwrap();
+    let r = c
+        .get(s.url(&format!("/v1/ground-motions/{gm_id}")))
+        .bearer_auth(&bob)
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 404);
+    let list: Value = c
+        .get(s.url("/v1/ground-motions"))
+        .bearer_auth(&bob)
+        .send()
+        .unwrap()
+        .json()
+        .unwrap();
+    assert_eq!(list["items"].as_array().unwrap().len(), 0);
+    let theirs = json!({"field": {"ground_motion": gm_id}, "vehicles": [{"vehicle": "car", "speed_m_s": 1.0}]});
+    let r = c
+        .post(s.url("/v1/simulations"))
+        .bearer_auth(&bob)
+        .json(&theirs)
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 400);
+    // The same Idempotency-Key from two tenants makes two jobs.
+    let a = c
+        .post(s.url("/v1/simulations"))
+        .bearer_auth(&alice)
+        .header("Idempotency-Key", "same")
+        .json(&body)
+        .send()
+        .unwrap();
+    let b = c
+        .post(s.url("/v1/simulations"))
+        .bearer_auth(&bob)
+        .header("Idempotency-Key", "same")
+        .json(&body)
+        .send()
+        .unwrap();
+    assert_eq!((a.status().as_u16(), b.status().as_u16()), (202, 202));
+}
+
+#[test]
+fn anonymous_access_is_refused_off_loopback() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_quakedrive"))
+        .args([
+            "serve",
+            "--listen",
+            "0.0.0.0:0",
+            "--allow-anonymous",
+            "--data-dir",
+        ])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("loopback"));
 }

@@ -114,6 +114,32 @@ enum Command {
         /// Largest upload (request body) [MiB].
         #[arg(long, env = "QUAKEDRIVE_UPLOAD_LIMIT_MIB", default_value_t = 256)]
         upload_limit_mib: usize,
+        /// Development mode: accept requests without an API key (as tenant
+        /// `anonymous`); refused unless --listen is a loopback address.
+        #[arg(long, env = "QUAKEDRIVE_ALLOW_ANONYMOUS")]
+        allow_anonymous: bool,
+    },
+    /// Manage the service's API keys.
+    Keys {
+        #[command(subcommand)]
+        command: KeysCommand,
+    },
+}
+
+#[derive(Subcommand)]
+enum KeysCommand {
+    /// Create an API key and print it (its only line on stdout; it is stored hashed and
+    /// cannot be shown again).
+    Create {
+        /// Directory of the service's database.
+        #[arg(long, env = "QUAKEDRIVE_DATA_DIR", default_value = "quakedrive-data")]
+        data_dir: PathBuf,
+        /// A name for the key (who or what uses it).
+        #[arg(long)]
+        name: String,
+        /// The tenant its resources belong to (default: the name).
+        #[arg(long)]
+        tenant: Option<String>,
     },
 }
 
@@ -346,12 +372,27 @@ fn run(cli: Cli) -> Result<(), String> {
             print_json(&presets)
         }
         Command::Demo { run } => run.run_in(&example_field()),
+        Command::Keys {
+            command:
+                KeysCommand::Create {
+                    data_dir,
+                    name,
+                    tenant,
+                },
+        } => {
+            let runtime = tokio::runtime::Runtime::new().map_err(|e| e.to_string())?;
+            let tenant = tenant.unwrap_or_else(|| name.clone());
+            let key = runtime.block_on(crate::service::create_key(&data_dir, &name, &tenant))?;
+            println!("{key}");
+            Ok(())
+        }
         Command::Serve {
             listen,
             data_dir,
             workers,
             queue_depth,
             upload_limit_mib,
+            allow_anonymous,
         } => {
             tracing_subscriber::fmt()
                 .with_env_filter(
@@ -368,6 +409,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 workers,
                 queue_depth,
                 upload_limit_bytes: upload_limit_mib.saturating_mul(1024 * 1024),
+                allow_anonymous,
             };
             let runtime = tokio::runtime::Runtime::new().map_err(|e| e.to_string())?;
             runtime.block_on(crate::service::run(settings))

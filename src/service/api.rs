@@ -12,8 +12,10 @@ use axum::{Json, Router};
 use serde::Serialize;
 use serde_json::json;
 
+use super::auth::Tenant;
 use super::error::ApiError;
 use super::request::SimulationRequest;
+use super::store::InputTable;
 use super::store::{Job, JobState};
 use super::uploads;
 use super::worker::{FieldError, Shared};
@@ -28,6 +30,8 @@ pub struct ApiState {
     pub queue_depth: u64,
     /// Largest request body [bytes].
     pub upload_limit_bytes: usize,
+    /// Development mode: requests without a key act as tenant `anonymous`.
+    pub anonymous: bool,
 }
 
 /// The routes of the service.
@@ -120,10 +124,12 @@ fn job_out(job: Job) -> JobOut {
 
 async fn submit(
     State(state): State<ApiState>,
+    Tenant(tenant): Tenant,
     headers: HeaderMap,
     body: Result<Json<SimulationRequest>, JsonRejection>,
 ) -> Result<Response, ApiError> {
     let Json(request) = body.map_err(|e| ApiError::BadRequest(e.body_text()))?;
+    check_inputs(&state, &request.field, &tenant).await?;
     let field = state
         .shared
         .field(&request.field)
@@ -149,7 +155,7 @@ async fn submit(
     let (job, created) = state
         .shared
         .store
-        .insert_job(&text, scenarios.len(), key, request.field.inputs())
+        .insert_job(&text, scenarios.len(), key, request.field.inputs(), &tenant)
         .await?;
     if created {
         state.shared.wake.notify_one();
@@ -163,27 +169,57 @@ async fn submit(
     Ok((code, [(header::LOCATION, location)], Json(job_out(job))).into_response())
 }
 
-async fn find(state: &ApiState, id: &str) -> Result<Job, ApiError> {
+/// The stored inputs a request names must be the tenant's (others' look absent).
+async fn check_inputs(
+    state: &ApiState,
+    field: &super::request::FieldRef,
+    tenant: &str,
+) -> Result<(), ApiError> {
+    let (gm, br) = field.inputs();
+    for (table, id, what) in [
+        (
+            InputTable::GroundMotions,
+            gm,
+            "field.ground_motion: no ground motion",
+        ),
+        (
+            InputTable::BridgeResponses,
+            br,
+            "field.bridge_response: no bridge response",
+        ),
+    ] {
+        if let Some(id) = id {
+            if state.shared.store.owner(table, id).await?.as_deref() != Some(tenant) {
+                return Err(ApiError::BadRequest(format!("{what} {id}")));
+            }
+        }
+    }
+    Ok(())
+}
+
+async fn find(state: &ApiState, id: &str, tenant: &str) -> Result<Job, ApiError> {
     state
         .shared
         .store
-        .job(id)
+        .job_of(id, tenant)
         .await?
         .ok_or_else(|| ApiError::NotFound(format!("no simulation {id}")))
 }
 
 async fn status(
     State(state): State<ApiState>,
+    Tenant(tenant): Tenant,
     Path(id): Path<String>,
 ) -> Result<Json<JobOut>, ApiError> {
-    Ok(Json(job_out(find(&state, &id).await?)))
+    Ok(Json(job_out(find(&state, &id, &tenant).await?)))
 }
 
 async fn result(
     State(state): State<ApiState>,
+    Tenant(tenant): Tenant,
     Path(id): Path<String>,
 ) -> Result<Response, ApiError> {
-    let job = find(&state, &id).await?;
+    let job = find(&state, &id, &tenant).await?;
     if job.state != JobState::Succeeded {
         return Err(ApiError::Conflict(format!(
             "simulation {id} is {:?}, not succeeded: no result{}",
@@ -207,9 +243,10 @@ async fn result(
 
 async fn cancel(
     State(state): State<ApiState>,
+    Tenant(tenant): Tenant,
     Path(id): Path<String>,
 ) -> Result<Response, ApiError> {
-    let job = find(&state, &id).await?;
+    let job = find(&state, &id, &tenant).await?;
     if matches!(job.state, JobState::Succeeded | JobState::Failed) {
         return Err(ApiError::Conflict(format!(
             "simulation {id} has already ended ({:?})",

@@ -11,6 +11,9 @@ pub enum ApiError {
     /// 400: the request is malformed or a value is out of range; the text names the field.
     #[error("{0}")]
     BadRequest(String),
+    /// 401: no API key, or an unknown one.
+    #[error("{0}")]
+    Unauthorized(String),
     /// 404: no such resource.
     #[error("{0}")]
     NotFound(String),
@@ -47,6 +50,7 @@ impl IntoResponse for ApiError {
     fn into_response(self) -> Response {
         let (status, title) = match &self {
             ApiError::BadRequest(_) => (StatusCode::BAD_REQUEST, "Bad request"),
+            ApiError::Unauthorized(_) => (StatusCode::UNAUTHORIZED, "Unauthorized"),
             ApiError::NotFound(_) => (StatusCode::NOT_FOUND, "Not found"),
             ApiError::Conflict(_) => (StatusCode::CONFLICT, "Conflict"),
             ApiError::TooLarge(_) => (StatusCode::PAYLOAD_TOO_LARGE, "Payload too large"),
@@ -68,6 +72,12 @@ impl IntoResponse for ApiError {
             serde_json::to_string(&body).unwrap_or_default(),
         )
             .into_response();
+        if matches!(self, ApiError::Unauthorized(_)) {
+            response.headers_mut().insert(
+                header::WWW_AUTHENTICATE,
+                header::HeaderValue::from_static("Bearer"),
+            );
+        }
         if matches!(self, ApiError::QueueFull(_)) {
             response
                 .headers_mut()

@@ -84,6 +84,7 @@ impl Store {
     /// Stores a ground motion with what was read and its measures.
     pub async fn put_ground_motion(
         &self,
+        tenant: &str,
         name: &str,
         motion: &GroundMotion,
         source: &serde_json::Value,
@@ -97,8 +98,8 @@ impl Store {
             motion.component(2),
         ]);
         sqlx::query(
-            "INSERT INTO ground_motions (id, name, created_at, source, dt_s, samples, data, measures)
-             VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)",
+            "INSERT INTO ground_motions (id, name, created_at, source, dt_s, samples, data, measures, tenant)
+             VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9)",
         )
         .bind(&id)
         .bind(name)
@@ -108,6 +109,7 @@ impl Store {
         .bind(motion.len() as i64)
         .bind(data)
         .bind(measures.to_string())
+        .bind(tenant)
         .execute(self.pool())
         .await?;
         Ok(GroundMotionInfo {
@@ -123,16 +125,19 @@ impl Store {
     /// Ground motions, oldest first, after the cursor `after` (an id), at most `limit`.
     pub async fn list_ground_motions(
         &self,
+        tenant: &str,
         after: Option<&str>,
         limit: i64,
     ) -> Result<Vec<GroundMotionInfo>, sqlx::Error> {
         let rows = sqlx::query(
             "SELECT id, name, created_at, dt_s, samples FROM ground_motions
-             WHERE ?1 IS NULL OR (created_at, id) > (SELECT created_at, id FROM ground_motions WHERE id = ?1)
+             WHERE tenant = ?3
+               AND (?1 IS NULL OR (created_at, id) > (SELECT created_at, id FROM ground_motions WHERE id = ?1))
              ORDER BY created_at, id LIMIT ?2",
         )
         .bind(after)
         .bind(limit)
+        .bind(tenant)
         .fetch_all(self.pool())
         .await?;
         Ok(rows.iter().map(gm_info).collect())
@@ -208,6 +213,7 @@ impl Store {
     /// Stores a deck response (absolute accelerations) linked to its ground motion.
     pub async fn put_bridge_response(
         &self,
+        tenant: &str,
         name: &str,
         ground_motion_id: &str,
         deck: &AbsoluteDeck,
@@ -220,8 +226,8 @@ impl Store {
             series.push(rx);
         }
         sqlx::query(
-            "INSERT INTO bridge_responses (id, name, created_at, ground_motion_id, source, dt_s, steps, nodes, data, has_torsion)
-             VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10)",
+            "INSERT INTO bridge_responses (id, name, created_at, ground_motion_id, source, dt_s, steps, nodes, data, has_torsion, tenant)
+             VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11)",
         )
         .bind(&id)
         .bind(name)
@@ -233,6 +239,7 @@ impl Store {
         .bind(deck.chainage_m.len() as i64)
         .bind(encode(&series))
         .bind(deck.torsion.is_some())
+        .bind(tenant)
         .execute(self.pool())
         .await?;
         Ok(BridgeResponseInfo {

@@ -8,6 +8,7 @@
 //! running by a crash run again on the next start.
 
 pub mod api;
+pub mod auth;
 pub mod error;
 pub mod inputs;
 pub mod request;
@@ -40,11 +41,21 @@ pub struct Settings {
     pub queue_depth: u64,
     /// Largest request body (uploads) [bytes].
     pub upload_limit_bytes: usize,
+    /// Development mode: requests without an API key act as tenant `anonymous`
+    /// (only on a loopback address).
+    pub allow_anonymous: bool,
 }
 
 /// Runs the service until Ctrl-C or SIGTERM: stops taking requests, lets running jobs
 /// notice and re-queues them, then returns.
 pub async fn run(settings: Settings) -> Result<(), String> {
+    if settings.allow_anonymous && !settings.listen.ip().is_loopback() {
+        return Err(format!(
+            "--allow-anonymous is a development mode for a loopback address; {} is not one: \
+             create API keys with `quakedrive keys create` instead",
+            settings.listen
+        ));
+    }
     let store = Store::open(&settings.data_dir).await?;
     let requeued = store.requeue_running().await.map_err(|e| e.to_string())?;
     if requeued > 0 {
@@ -80,6 +91,7 @@ pub async fn run(settings: Settings) -> Result<(), String> {
         shared,
         queue_depth: settings.queue_depth,
         upload_limit_bytes: settings.upload_limit_bytes,
+        anonymous: settings.allow_anonymous,
     });
     axum::serve(listener, app)
         .with_graceful_shutdown(shutdown_signal())
@@ -91,6 +103,19 @@ pub async fn run(settings: Settings) -> Result<(), String> {
     }
     tracing::info!("stopped");
     Ok(())
+}
+
+/// Creates an API key for `tenant` in the database of `data_dir` and returns it.
+pub async fn create_key(
+    data_dir: &std::path::Path,
+    name: &str,
+    tenant: &str,
+) -> Result<String, String> {
+    let store = Store::open(data_dir).await?;
+    store
+        .create_key(name, tenant)
+        .await
+        .map_err(|e| e.to_string())
 }
 
 async fn shutdown_signal() {

@@ -81,6 +81,15 @@ pub fn now_rfc3339() -> String {
         .unwrap_or_default()
 }
 
+/// The tables of uploaded inputs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum InputTable {
+    /// Ground motions.
+    GroundMotions,
+    /// Bridge deck responses.
+    BridgeResponses,
+}
+
 /// The store.
 #[derive(Debug, Clone)]
 pub struct Store {
@@ -163,7 +172,11 @@ impl Store {
         runs_total: usize,
         idempotency_key: Option<&str>,
         inputs: (Option<&str>, Option<&str>),
+        tenant: &str,
     ) -> Result<(Job, bool), sqlx::Error> {
+        // Keys are the client's: scoped to its tenant.
+        let scoped = idempotency_key.map(|k| format!("{tenant}\u{1f}{k}"));
+        let idempotency_key = scoped.as_deref();
         if let Some(key) = idempotency_key {
             if let Some(job) = self.job_by_key(key).await? {
                 return Ok((job, false));
@@ -171,8 +184,8 @@ impl Store {
         }
         let id = uuid::Uuid::new_v4().to_string();
         let inserted = sqlx::query(
-            "INSERT INTO jobs (id, state, request, idempotency_key, created_at, runs_total, ground_motion_id, bridge_response_id)
-             VALUES (?1, 'queued', ?2, ?3, ?4, ?5, ?6, ?7) ON CONFLICT (idempotency_key) DO NOTHING",
+            "INSERT INTO jobs (id, state, request, idempotency_key, created_at, runs_total, ground_motion_id, bridge_response_id, tenant)
+             VALUES (?1, 'queued', ?2, ?3, ?4, ?5, ?6, ?7, ?8) ON CONFLICT (idempotency_key) DO NOTHING",
         )
         .bind(&id)
         .bind(request)
@@ -181,6 +194,7 @@ impl Store {
         .bind(runs_total as i64)
         .bind(inputs.0)
         .bind(inputs.1)
+        .bind(tenant)
         .execute(&self.pool)
         .await?;
         if inserted.rows_affected() == 0 {
@@ -202,6 +216,29 @@ impl Store {
             .fetch_optional(&self.pool)
             .await?;
         Ok(row.as_ref().map(job_from_row))
+    }
+
+    /// One job of `tenant`.
+    pub async fn job_of(&self, id: &str, tenant: &str) -> Result<Option<Job>, sqlx::Error> {
+        let row = sqlx::query("SELECT * FROM jobs WHERE id = ?1 AND tenant = ?2")
+            .bind(id)
+            .bind(tenant)
+            .fetch_optional(&self.pool)
+            .await?;
+        Ok(row.as_ref().map(job_from_row))
+    }
+
+    /// The tenant owning a ground motion (`"ground_motions"`) or a bridge response
+    /// (`"bridge_responses"`).
+    pub async fn owner(&self, table: InputTable, id: &str) -> Result<Option<String>, sqlx::Error> {
+        let sql = match table {
+            InputTable::GroundMotions => "SELECT tenant FROM ground_motions WHERE id = ?1",
+            InputTable::BridgeResponses => "SELECT tenant FROM bridge_responses WHERE id = ?1",
+        };
+        sqlx::query_scalar(sql)
+            .bind(id)
+            .fetch_optional(&self.pool)
+            .await
     }
 
     /// One job.

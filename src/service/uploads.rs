@@ -11,7 +11,9 @@ use serde::Deserialize;
 use serde_json::json;
 
 use super::api::ApiState;
+use super::auth::Tenant;
 use super::error::ApiError;
+use super::store::InputTable;
 use crate::input::assemble::absolute_deck;
 use crate::input::axes::AxisMap;
 use crate::input::bridge::files::{read_deck_files, DeckFileOptions, DeckFormat, NamedText};
@@ -71,6 +73,16 @@ async fn uploads(request: Request, default_name: &str) -> Result<Vec<Upload>, Ap
     Ok(out)
 }
 
+/// Another tenant's inputs answer as if they did not exist.
+async fn owned(
+    state: &ApiState,
+    table: InputTable,
+    id: &str,
+    tenant: &str,
+) -> Result<bool, ApiError> {
+    Ok(state.shared.store.owner(table, id).await?.as_deref() == Some(tenant))
+}
+
 /// A body that could not be read: too large (413, the limit is a setting) or broken.
 fn body_error(status: StatusCode, text: String) -> ApiError {
     if status == StatusCode::PAYLOAD_TOO_LARGE {
@@ -123,6 +135,7 @@ fn read_options(
 /// `POST /v1/ground-motions`: one or more record files (raw body or multipart parts).
 pub async fn upload_ground_motion(
     State(state): State<ApiState>,
+    Tenant(tenant): Tenant,
     Query(query): Query<GroundMotionQuery>,
     request: Request,
 ) -> Result<Response, ApiError> {
@@ -161,7 +174,7 @@ pub async fn upload_ground_motion(
     let info = state
         .shared
         .store
-        .put_ground_motion(&name, &motion, &source, &measures)
+        .put_ground_motion(&tenant, &name, &motion, &source, &measures)
         .await?;
     let location = format!("/v1/ground-motions/{}", info.id);
     Ok((
@@ -185,6 +198,7 @@ pub struct PageQuery {
 /// `GET /v1/ground-motions`: a page, oldest first.
 pub async fn list_ground_motions(
     State(state): State<ApiState>,
+    Tenant(tenant): Tenant,
     Query(q): Query<PageQuery>,
 ) -> Result<Response, ApiError> {
     let limit = q.limit.unwrap_or(50);
@@ -196,7 +210,7 @@ pub async fn list_ground_motions(
     let items = state
         .shared
         .store
-        .list_ground_motions(q.after.as_deref(), limit)
+        .list_ground_motions(&tenant, q.after.as_deref(), limit)
         .await?;
     let next = (items.len() as i64 == limit)
         .then(|| items.last().map(|i| i.id.clone()))
@@ -207,8 +221,12 @@ pub async fn list_ground_motions(
 /// `GET /v1/ground-motions/{id}`: listing, source and intensity measures.
 pub async fn get_ground_motion(
     State(state): State<ApiState>,
+    Tenant(tenant): Tenant,
     Path(id): Path<String>,
 ) -> Result<Response, ApiError> {
+    if !owned(&state, InputTable::GroundMotions, &id, &tenant).await? {
+        return Err(ApiError::NotFound(format!("no ground motion {id}")));
+    }
     let (info, source, measures) = state
         .shared
         .store
@@ -228,8 +246,12 @@ pub async fn get_ground_motion(
 /// `GET /v1/ground-motions/{id}/series`: the samples on the deck axes, columnar.
 pub async fn get_ground_motion_series(
     State(state): State<ApiState>,
+    Tenant(tenant): Tenant,
     Path(id): Path<String>,
 ) -> Result<Response, ApiError> {
+    if !owned(&state, InputTable::GroundMotions, &id, &tenant).await? {
+        return Err(ApiError::NotFound(format!("no ground motion {id}")));
+    }
     let g = state
         .shared
         .store
@@ -242,8 +264,12 @@ pub async fn get_ground_motion_series(
 /// `DELETE /v1/ground-motions/{id}`: refused while a job or a bridge response uses it.
 pub async fn delete_ground_motion(
     State(state): State<ApiState>,
+    Tenant(tenant): Tenant,
     Path(id): Path<String>,
 ) -> Result<Response, ApiError> {
+    if !owned(&state, InputTable::GroundMotions, &id, &tenant).await? {
+        return Err(ApiError::NotFound(format!("no ground motion {id}")));
+    }
     match state.shared.store.delete_ground_motion(&id).await? {
         None => Err(ApiError::NotFound(format!("no ground motion {id}"))),
         Some(false) => Err(ApiError::Conflict(format!(
@@ -278,10 +304,24 @@ pub struct BridgeResponseQuery {
 /// optionally one `recorder` part per response file with its OpenSees recorder command.
 pub async fn upload_bridge_response(
     State(state): State<ApiState>,
+    Tenant(tenant): Tenant,
     Query(query): Query<BridgeResponseQuery>,
     request: Request,
 ) -> Result<Response, ApiError> {
     let units = read_options(None, query.units.as_deref(), None)?.units;
+    if !owned(
+        &state,
+        InputTable::GroundMotions,
+        &query.ground_motion,
+        &tenant,
+    )
+    .await?
+    {
+        return Err(ApiError::BadRequest(format!(
+            "ground_motion: no ground motion {}",
+            query.ground_motion
+        )));
+    }
     let files = uploads(request, "deck.json").await?;
     let ground = state
         .shared
@@ -345,7 +385,7 @@ pub async fn upload_bridge_response(
     let info = state
         .shared
         .store
-        .put_bridge_response(&name, &query.ground_motion, &deck, &source)
+        .put_bridge_response(&tenant, &name, &query.ground_motion, &deck, &source)
         .await?;
     let location = format!("/v1/bridge-responses/{}", info.id);
     Ok((
@@ -359,8 +399,12 @@ pub async fn upload_bridge_response(
 /// `GET /v1/bridge-responses/{id}`.
 pub async fn get_bridge_response(
     State(state): State<ApiState>,
+    Tenant(tenant): Tenant,
     Path(id): Path<String>,
 ) -> Result<Response, ApiError> {
+    if !owned(&state, InputTable::BridgeResponses, &id, &tenant).await? {
+        return Err(ApiError::NotFound(format!("no bridge response {id}")));
+    }
     let (info, source) = state
         .shared
         .store
