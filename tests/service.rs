@@ -510,7 +510,9 @@ fn uploaded_inputs_run_like_the_same_files_on_the_command_line() {
 fn bad_uploads_name_the_problem() {
     let dir = tempfile::tempdir().unwrap();
     let s = Server::start(dir.path(), &["--upload-limit-mib", "1"]);
-    let c = client();
+    // A server refusing an oversize body closes that connection before reading it all:
+    // no connection reuse, so the next request does not meet a closed socket.
+    let c = Client::builder().pool_max_idle_per_host(0).timeout(Duration::from_secs(30)).build().unwrap();
     let post = |query: &str, body: Vec<u8>| {
         let r = c
             .post(s.url(&format!("/v1/ground-motions{query}")))
@@ -746,4 +748,76 @@ fn anonymous_access_is_refused_off_loopback() {
         .unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("loopback"));
+}
+
+#[test]
+fn the_event_stream_follows_a_job_to_its_end_and_metrics_count_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = Server::start(dir.path(), &["--workers", "1"]);
+    let c = client();
+    let runs: Vec<Value> = (0..20)
+        .map(|i| json!({"vehicle": "car", "speed_m_s": 20.0, "origin_chainage_m": 10.0 * i as f64}))
+        .collect();
+    let (code, job) = submit(&c, &s, &json!({"field": "example", "vehicles": runs}));
+    assert_eq!(code, 202);
+    let id = job["id"].as_str().unwrap();
+    // Read the whole stream: it ends by itself after the final state.
+    let r = c
+        .get(s.url(&format!("/v1/simulations/{id}/events")))
+        .send()
+        .unwrap();
+    assert_eq!(r.headers()["content-type"], "text/event-stream");
+    let text = r.text().unwrap();
+    let events: Vec<(&str, Value)> = text
+        .split("\n\n")
+        .filter_map(|block| {
+            let name = block.lines().find_map(|l| l.strip_prefix("event: "))?;
+            let data = block.lines().find_map(|l| l.strip_prefix("data: "))?;
+            Some((name, serde_json::from_str(data).unwrap()))
+        })
+        .collect();
+    let (last_name, last) = events.last().expect("some events");
+    assert_eq!(
+        (*last_name, last["state"].as_str().unwrap()),
+        ("state", "succeeded"),
+        "{text}"
+    );
+    assert_eq!(last["runs_done"], 20);
+    // Progress only grows.
+    let done: Vec<i64> = events
+        .iter()
+        .map(|(_, e)| e["runs_done"].as_i64().unwrap())
+        .collect();
+    assert!(done.windows(2).all(|w| w[0] <= w[1]), "{done:?}");
+
+    let metrics = c.get(s.url("/metrics")).send().unwrap().text().unwrap();
+    assert!(
+        metrics.contains("quakedrive_jobs{state=\"succeeded\"} 1"),
+        "{metrics}"
+    );
+    assert!(
+        metrics.contains("quakedrive_job_duration_seconds_count 1"),
+        "{metrics}"
+    );
+    assert!(metrics.contains("quakedrive_workers_alive 1"), "{metrics}");
+    assert!(
+        metrics.contains("quakedrive_http_requests_total{class=\"2xx_3xx\"}"),
+        "{metrics}"
+    );
+}
+
+#[test]
+fn json_requests_stay_small() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = Server::start(dir.path(), &[]);
+    let c = client();
+    let padding = "x".repeat(3 * 1024 * 1024);
+    let body = format!(r#"{{"field": "example", "vehicles": [], "pad": "{padding}"}}"#);
+    let r = c
+        .post(s.url("/v1/simulations"))
+        .header("content-type", "application/json")
+        .body(body)
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 413);
 }

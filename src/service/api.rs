@@ -44,10 +44,9 @@ pub fn router(state: ApiState) -> Router {
         .route("/v1/simulations/{id}", get(status))
         .route("/v1/simulations/{id}/result", get(result))
         .route("/v1/simulations/{id}/cancel", post(cancel))
-        .route(
-            "/v1/ground-motions",
-            post(uploads::upload_ground_motion).get(uploads::list_ground_motions),
-        )
+        .route("/v1/simulations/{id}/events", get(events))
+        .route("/metrics", get(metrics))
+        .route("/v1/ground-motions", get(uploads::list_ground_motions))
         .route(
             "/v1/ground-motions/{id}",
             get(uploads::get_ground_motion).delete(uploads::delete_ground_motion),
@@ -57,16 +56,25 @@ pub fn router(state: ApiState) -> Router {
             get(uploads::get_ground_motion_series),
         )
         .route(
-            "/v1/bridge-responses",
-            post(uploads::upload_bridge_response),
-        )
-        .route(
             "/v1/bridge-responses/{id}",
             get(uploads::get_bridge_response),
         )
-        // Records and deck responses are large; JSON requests stay small.
-        .layer(axum::extract::DefaultBodyLimit::max(
-            state.upload_limit_bytes,
+        // JSON requests keep axum's small default limit (2 MB); records and deck
+        // responses may be as large as the upload limit.
+        .merge(
+            Router::new()
+                .route("/v1/ground-motions", post(uploads::upload_ground_motion))
+                .route(
+                    "/v1/bridge-responses",
+                    post(uploads::upload_bridge_response),
+                )
+                .layer(axum::extract::DefaultBodyLimit::max(
+                    state.upload_limit_bytes,
+                )),
+        )
+        .layer(axum::middleware::from_fn_with_state(
+            state.clone(),
+            count_requests,
         ))
         .with_state(state)
 }
@@ -128,7 +136,16 @@ async fn submit(
     headers: HeaderMap,
     body: Result<Json<SimulationRequest>, JsonRejection>,
 ) -> Result<Response, ApiError> {
-    let Json(request) = body.map_err(|e| ApiError::BadRequest(e.body_text()))?;
+    let Json(request) = body.map_err(|e| {
+        if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
+            ApiError::TooLarge(format!(
+                "a simulation request is JSON of at most 2 MB: {}",
+                e.body_text()
+            ))
+        } else {
+            ApiError::BadRequest(e.body_text())
+        }
+    })?;
     check_inputs(&state, &request.field, &tenant).await?;
     let field = state
         .shared
@@ -260,4 +277,82 @@ async fn cancel(
         .await?
         .ok_or_else(|| ApiError::NotFound(format!("no simulation {id}")))?;
     Ok((StatusCode::ACCEPTED, Json(job_out(job))).into_response())
+}
+
+async fn count_requests(
+    State(state): State<ApiState>,
+    request: axum::extract::Request,
+    next: axum::middleware::Next,
+) -> Response {
+    let response = next.run(request).await;
+    state.shared.metrics.request(response.status().as_u16());
+    response
+}
+
+async fn metrics(State(state): State<ApiState>) -> Result<Response, ApiError> {
+    let jobs = state.shared.store.jobs_by_state().await?;
+    let text = state
+        .shared
+        .metrics
+        .render(&jobs, state.shared.alive.load(Ordering::SeqCst));
+    Ok(([(header::CONTENT_TYPE, "text/plain; version=0.0.4")], text).into_response())
+}
+
+/// `GET /v1/simulations/{id}/events`: Server-Sent Events of the job's state and
+/// progress, from its state at connection to its end, so dashboards need not poll.
+async fn events(
+    State(state): State<ApiState>,
+    Tenant(tenant): Tenant,
+    Path(id): Path<String>,
+) -> Result<Response, ApiError> {
+    use axum::response::sse::{Event, KeepAlive, Sse};
+    use tokio::sync::broadcast::error::RecvError;
+
+    let job = find(&state, &id, &tenant).await?;
+    let changes = state.shared.changes.subscribe();
+    let store = state.shared.store.clone();
+    let event = |job: Job| {
+        let name = if job.state == JobState::Running {
+            "progress"
+        } else {
+            "state"
+        };
+        Event::default()
+            .event(name)
+            .json_data(job_out(job))
+            .unwrap_or_default()
+    };
+    // State: (changes, the last job sent, whether the stream is over).
+    let stream = futures_util::stream::unfold(
+        (changes, Some(job), false),
+        move |(mut changes, pending, over)| {
+            let (store, id) = (store.clone(), id.clone());
+            async move {
+                if over {
+                    return None;
+                }
+                if let Some(job) = pending {
+                    let end = job.state.is_final();
+                    return Some((
+                        Ok::<_, std::convert::Infallible>(event(job)),
+                        (changes, None, end),
+                    ));
+                }
+                loop {
+                    match changes.recv().await {
+                        Ok(changed) if changed != id => continue,
+                        Ok(_) | Err(RecvError::Lagged(_)) => {}
+                        Err(RecvError::Closed) => return None,
+                    }
+                    if let Ok(Some(job)) = store.job(&id).await {
+                        let end = job.state.is_final();
+                        return Some((Ok(event(job)), (changes, None, end)));
+                    }
+                }
+            }
+        },
+    );
+    Ok(Sse::new(stream)
+        .keep_alive(KeepAlive::default())
+        .into_response())
 }

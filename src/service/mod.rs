@@ -11,6 +11,7 @@ pub mod api;
 pub mod auth;
 pub mod error;
 pub mod inputs;
+pub mod metrics;
 pub mod request;
 pub mod store;
 pub mod uploads;
@@ -75,6 +76,8 @@ pub async fn run(settings: Settings) -> Result<(), String> {
         wake: Notify::new(),
         alive: AtomicUsize::new(0),
         fields: inputs::FieldCache::default(),
+        changes: tokio::sync::broadcast::channel(1024).0,
+        metrics: metrics::Metrics::default(),
     });
     let (stop_tx, stop_rx) = watch::channel(false);
     let workers: Vec<_> = (0..settings.workers.max(1))

@@ -156,6 +156,13 @@ impl Store {
         Ok(done.rows_affected())
     }
 
+    /// Number of jobs in each state.
+    pub async fn jobs_by_state(&self) -> Result<Vec<(String, i64)>, sqlx::Error> {
+        sqlx::query_as("SELECT state, COUNT(*) FROM jobs GROUP BY state")
+            .fetch_all(&self.pool)
+            .await
+    }
+
     /// Number of queued jobs.
     pub async fn queued_count(&self) -> Result<u64, sqlx::Error> {
         let n: i64 = sqlx::query_scalar("SELECT COUNT(*) FROM jobs WHERE state = 'queued'")

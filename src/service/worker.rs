@@ -28,6 +28,10 @@ pub struct Shared {
     pub alive: AtomicUsize,
     /// Fields built from stored inputs.
     pub fields: FieldCache,
+    /// Job ids whose state or progress changed, for the event streams.
+    pub changes: tokio::sync::broadcast::Sender<String>,
+    /// Counters and durations for `/metrics`.
+    pub metrics: super::metrics::Metrics,
 }
 
 impl Shared {
@@ -130,7 +134,9 @@ pub async fn worker(shared: Arc<Shared>, mut shutdown: watch::Receiver<bool>) {
 /// Runs a claimed job to its end (or to cancellation, failure or shutdown).
 async fn run_job(shared: &Arc<Shared>, job: Job, mut shutdown: watch::Receiver<bool>) {
     let id = job.id.clone();
+    let started = std::time::Instant::now();
     tracing::info!(job = %id, attempt = job.attempts, "job started");
+    let _ = shared.changes.send(id.clone());
     let request: SimulationRequest = match serde_json::from_str(&job.request) {
         Ok(r) => r,
         Err(e) => {
@@ -184,6 +190,7 @@ async fn run_job(shared: &Arc<Shared>, job: Job, mut shutdown: watch::Receiver<b
                     outcome = Err(format!("storing run {index}: {e}"));
                     break;
                 }
+                let _ = shared.changes.send(id.clone());
             }
             Ok(Ok(None)) => {
                 outcome = Err(String::new());
@@ -217,6 +224,8 @@ async fn run_job(shared: &Arc<Shared>, job: Job, mut shutdown: watch::Receiver<b
     if let Err(e) = result {
         tracing::error!(job = %id, error = %e, "recording the end of a job failed");
     }
+    shared.metrics.job_ended(started.elapsed());
+    let _ = shared.changes.send(id.clone());
     tracing::info!(job = %id, "job ended");
 }
 
