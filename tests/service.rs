@@ -512,7 +512,11 @@ fn bad_uploads_name_the_problem() {
     let s = Server::start(dir.path(), &["--upload-limit-mib", "1"]);
     // A server refusing an oversize body closes that connection before reading it all:
     // no connection reuse, so the next request does not meet a closed socket.
-    let c = Client::builder().pool_max_idle_per_host(0).timeout(Duration::from_secs(30)).build().unwrap();
+    let c = Client::builder()
+        .pool_max_idle_per_host(0)
+        .timeout(Duration::from_secs(30))
+        .build()
+        .unwrap();
     let post = |query: &str, body: Vec<u8>| {
         let r = c
             .post(s.url(&format!("/v1/ground-motions{query}")))

@@ -73,6 +73,16 @@ async fn uploads(request: Request, default_name: &str) -> Result<Vec<Upload>, Ap
     Ok(out)
 }
 
+/// Runs parsing and measuring on a blocking thread; its error is the client's (400).
+async fn off_thread<T: Send + 'static>(
+    work: impl FnOnce() -> Result<T, String> + Send + 'static,
+) -> Result<T, ApiError> {
+    tokio::task::spawn_blocking(work)
+        .await
+        .map_err(|e| ApiError::Internal(e.to_string()))?
+        .map_err(ApiError::BadRequest)
+}
+
 /// Another tenant's inputs answer as if they did not exist.
 async fn owned(
     state: &ApiState,
@@ -148,7 +158,7 @@ pub async fn upload_ground_motion(
         .map_err(|e| ApiError::BadRequest(format!("axes: {e}")))?;
     let files = uploads(request, query.name.as_deref().unwrap_or("upload")).await?;
     let name = query.name.clone().unwrap_or_else(|| files[0].name.clone());
-    let parsed = tokio::task::spawn_blocking(move || {
+    let parsed = off_thread(move || {
         let records = files
             .iter()
             .map(|f| read_record(&f.bytes, &f.name, &options).map(|r| (f.name.clone(), r)))
@@ -167,9 +177,7 @@ pub async fn upload_ground_motion(
         let measures = report.map(|r| json!({"pga_m_s2": r.pga_m_s2, "jma_intensity": r.jma_intensity, "jma_class": r.jma_class, "record": r.measures}));
         Ok::<_, String>((motion, source, measures.unwrap_or(serde_json::Value::Null)))
     })
-    .await
-    .map_err(|e| ApiError::Internal(e.to_string()))?
-    .map_err(ApiError::BadRequest)?;
+    .await?;
     let (motion, source, measures) = parsed;
     let info = state
         .shared
@@ -336,7 +344,7 @@ pub async fn upload_bridge_response(
         })?;
     let name = query.name.clone();
     let (format, relative) = (query.format, query.relative);
-    let built = tokio::task::spawn_blocking(move || {
+    let built = off_thread(move || {
         let text = |u: &Upload| {
             std::str::from_utf8(&u.bytes).map(str::to_owned).map_err(|e| format!("{}: not UTF-8 text: {e}", u.name))
         };
@@ -378,9 +386,7 @@ pub async fn upload_bridge_response(
                             "chainage_m": deck.chainage_m, "notes": notes});
         Ok::<_, String>((name.unwrap_or(file), deck, source))
     })
-    .await
-    .map_err(|e| ApiError::Internal(e.to_string()))?
-    .map_err(ApiError::BadRequest)?;
+    .await?;
     let (name, deck, source) = built;
     let info = state
         .shared
