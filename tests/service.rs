@@ -825,3 +825,91 @@ fn json_requests_stay_small() {
         .unwrap();
     assert_eq!(r.status().as_u16(), 413);
 }
+
+#[test]
+fn time_histories_come_back_as_json_columns_or_csv() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = Server::start(dir.path(), &[]);
+    let c = client();
+    let body = json!({"field": "example", "vehicles": [{"vehicle": "bus", "speed_m_s": 15.0}],
+                      "history": {"decimation": 20, "channels": ["chainage_m", "lat_disp_rel_m", "normal_load_fl_n"]}});
+    let (code, job) = submit(&c, &s, &body);
+    assert_eq!(code, 202, "{job}");
+    let id = job["id"].as_str().unwrap();
+    wait_for(&c, &s, id, "succeeded", Duration::from_secs(20));
+    let h: Value = c
+        .get(s.url(&format!("/v1/simulations/{id}/runs/0/history")))
+        .send()
+        .unwrap()
+        .json()
+        .unwrap();
+    // The library's run with the same request, sample for sample.
+    let field = example_field();
+    let scenario = Scenario::new(
+        VehicleParams::preset(Preset::Bus),
+        Origin::ChainageM(0.0),
+        15.0,
+    );
+    let request = quakedrive::sim::HistoryRequest {
+        decimation: 20,
+        channels: vec![
+            quakedrive::sim::Channel::Chainage,
+            quakedrive::sim::Channel::LatDispRel,
+            quakedrive::sim::Channel::NormalLoadFl,
+        ],
+    };
+    let direct = simulate(&field, &scenario, &SolverOptions::default(), Some(&request))
+        .unwrap()
+        .history;
+    let lat: Vec<f64> = h["lat_disp_rel_m"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    assert_eq!(
+        lat,
+        direct
+            .channel(quakedrive::sim::Channel::LatDispRel)
+            .unwrap()
+    );
+    assert_eq!(h["t_s"].as_array().unwrap().len(), direct.t_s.len());
+    // Fewer channels, thinner, as CSV.
+    let csv = c
+        .get(s.url(&format!(
+            "/v1/simulations/{id}/runs/0/history?channels=lat_disp_rel_m&decimation=5"
+        )))
+        .header("Accept", "text/csv")
+        .send()
+        .unwrap();
+    assert_eq!(csv.headers()["content-type"], "text/csv");
+    let text = csv.text().unwrap();
+    assert!(text.starts_with("t_s,lat_disp_rel_m\n"), "{}", &text[..40]);
+    assert_eq!(text.lines().count() - 1, direct.t_s.len().div_ceil(5));
+    // What was not kept is a clear error.
+    let r = c
+        .get(s.url(&format!(
+            "/v1/simulations/{id}/runs/0/history?channels=roll_rad"
+        )))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 400);
+    assert_eq!(
+        c.get(s.url(&format!("/v1/simulations/{id}/runs/9/history")))
+            .send()
+            .unwrap()
+            .status()
+            .as_u16(),
+        404
+    );
+    let bad = json!({"field": "example", "vehicles": [{"vehicle": "car", "speed_m_s": 1.0}], "history": {"channels": ["warp_factor"]}});
+    let (code, problem) = submit(&c, &s, &bad);
+    assert_eq!(code, 400);
+    assert!(
+        problem["detail"]
+            .as_str()
+            .unwrap()
+            .contains("no channel `warp_factor`"),
+        "{problem}"
+    );
+}

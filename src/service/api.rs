@@ -45,6 +45,7 @@ pub fn router(state: ApiState) -> Router {
         .route("/v1/simulations/{id}/result", get(result))
         .route("/v1/simulations/{id}/cancel", post(cancel))
         .route("/v1/simulations/{id}/events", get(events))
+        .route("/v1/simulations/{id}/runs/{index}/history", get(history))
         .route("/metrics", get(metrics))
         .route("/v1/ground-motions", get(uploads::list_ground_motions))
         .route(
@@ -355,4 +356,79 @@ async fn events(
     Ok(Sse::new(stream)
         .keep_alive(KeepAlive::default())
         .into_response())
+}
+
+/// Query of the history endpoint.
+#[derive(Debug, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct HistoryQuery {
+    /// Comma-separated channel names (default: all that were kept).
+    channels: Option<String>,
+    /// Keep every n-th stored sample (default 1).
+    decimation: Option<usize>,
+}
+
+/// `GET /v1/simulations/{id}/runs/{index}/history`: the kept time histories of one run,
+/// as JSON columns or, with `Accept: text/csv`, as CSV.
+async fn history(
+    State(state): State<ApiState>,
+    Tenant(tenant): Tenant,
+    Path((id, index)): Path<(String, i64)>,
+    axum::extract::Query(query): axum::extract::Query<HistoryQuery>,
+    headers: HeaderMap,
+) -> Result<Response, ApiError> {
+    find(&state, &id, &tenant).await?;
+    let (names, columns) = state.shared.store.run_history(&id, index).await?.ok_or_else(|| {
+        ApiError::NotFound(format!(
+            "no time histories of run {index} of simulation {id} (ask for them with \"history\" when submitting)"
+        ))
+    })?;
+    let step = query.decimation.unwrap_or(1);
+    if step == 0 {
+        return Err(ApiError::BadRequest("decimation must be at least 1".into()));
+    }
+    let wanted: Vec<usize> = match &query.channels {
+        None => (0..names.len()).collect(),
+        Some(list) => list
+            .split(',')
+            .map(|n| {
+                names.iter().position(|m| m == n.trim()).ok_or_else(|| {
+                    ApiError::BadRequest(format!(
+                        "channels: `{n}` was not kept; kept: {}",
+                        names.join(", ")
+                    ))
+                })
+            })
+            .collect::<Result<_, _>>()?,
+    };
+    let pick = |column: &Vec<f64>| -> Vec<f64> { column.iter().step_by(step).copied().collect() };
+    let csv = headers
+        .get(header::ACCEPT)
+        .and_then(|v| v.to_str().ok())
+        .is_some_and(|v| v.contains("text/csv"));
+    if csv {
+        let t = pick(&columns[0]);
+        let chosen: Vec<Vec<f64>> = wanted.iter().map(|&i| pick(&columns[i + 1])).collect();
+        let mut out = String::from("t_s");
+        for &i in &wanted {
+            out.push(',');
+            out.push_str(&names[i]);
+        }
+        out.push('\n');
+        for (k, tk) in t.iter().enumerate() {
+            out.push_str(&tk.to_string());
+            for c in &chosen {
+                out.push(',');
+                out.push_str(&c[k].to_string());
+            }
+            out.push('\n');
+        }
+        return Ok(([(header::CONTENT_TYPE, "text/csv")], out).into_response());
+    }
+    let mut body = serde_json::Map::new();
+    body.insert("t_s".into(), json!(pick(&columns[0])));
+    for &i in &wanted {
+        body.insert(names[i].clone(), json!(pick(&columns[i + 1])));
+    }
+    Ok(Json(serde_json::Value::Object(body)).into_response())
 }

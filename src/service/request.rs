@@ -3,8 +3,8 @@
 use serde::{Deserialize, Serialize};
 
 use crate::sim::{
-    ExcitationField, Origin, Preset, Scenario, SimError, SolverOptions, SummaryWindow, Travel,
-    VehicleParams,
+    Channel, ExcitationField, HistoryRequest, Origin, Preset, Scenario, SimError, SolverOptions,
+    SummaryWindow, Travel, VehicleParams,
 };
 
 /// Most vehicle runs one job may hold.
@@ -89,6 +89,53 @@ pub struct VehicleRun {
     pub window: Option<SummaryWindow>,
 }
 
+/// Which time histories a job keeps (for every run).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HistorySpec {
+    /// Keep every n-th step (default 10), 1 to 10 000.
+    #[serde(default = "default_decimation")]
+    pub decimation: usize,
+    /// Channel names (as `quakedrive demo --history-csv` writes them); default: all.
+    #[serde(default)]
+    pub channels: Option<Vec<String>>,
+}
+
+fn default_decimation() -> usize {
+    10
+}
+
+impl HistorySpec {
+    /// The solver's request; the error names the bad channel.
+    pub fn request(&self) -> Result<HistoryRequest, String> {
+        if !(1..=10_000).contains(&self.decimation) {
+            return Err(format!(
+                "history.decimation = {}: give 1 to 10000",
+                self.decimation
+            ));
+        }
+        let channels = match &self.channels {
+            None => Channel::ALL.to_vec(),
+            Some(names) => names
+                .iter()
+                .map(|n| {
+                    Channel::from_name(n).ok_or_else(|| {
+                        let all: Vec<&str> = Channel::ALL.iter().map(|c| c.name()).collect();
+                        format!(
+                            "history.channels: no channel `{n}`; the channels are {}",
+                            all.join(", ")
+                        )
+                    })
+                })
+                .collect::<Result<_, _>>()?,
+        };
+        Ok(HistoryRequest {
+            decimation: self.decimation,
+            channels,
+        })
+    }
+}
+
 /// A simulation job: vehicles in one excitation field.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -100,6 +147,9 @@ pub struct SimulationRequest {
     /// Solver settings (default: `SolverOptions::default()`).
     #[serde(default)]
     pub solver: Option<SolverOptions>,
+    /// Time histories to keep for every run (default: none, summaries only).
+    #[serde(default)]
+    pub history: Option<HistorySpec>,
 }
 
 impl SimulationRequest {
@@ -114,6 +164,9 @@ impl SimulationRequest {
         }
         let options = self.solver.unwrap_or_default();
         options.validate().map_err(|e| e.to_string())?;
+        if let Some(h) = &self.history {
+            h.request()?;
+        }
         self.vehicles
             .iter()
             .enumerate()

@@ -271,12 +271,14 @@ impl Store {
         Ok(row.as_ref().map(job_from_row))
     }
 
-    /// Records the result of one run (idempotent: a re-run writes the same row).
+    /// Records the result of one run, and its time histories when kept (idempotent: a
+    /// re-run writes the same rows).
     pub async fn put_run(
         &self,
         job_id: &str,
         run_index: usize,
         summary: &str,
+        history: Option<&crate::sim::TimeHistory>,
         runs_done: usize,
     ) -> Result<(), sqlx::Error> {
         let mut tx = self.pool.begin().await?;
@@ -288,12 +290,48 @@ impl Store {
         .bind(summary)
         .execute(&mut *tx)
         .await?;
+        if let Some(h) = history {
+            let names: Vec<&str> = h.channels.iter().map(|(c, _)| c.name()).collect();
+            let mut series: Vec<&[f64]> = vec![&h.t_s];
+            series.extend(h.channels.iter().map(|(_, v)| v.as_slice()));
+            sqlx::query(
+                "INSERT OR REPLACE INTO run_histories (job_id, run_index, channels, samples, data) VALUES (?1, ?2, ?3, ?4, ?5)",
+            )
+            .bind(job_id)
+            .bind(run_index as i64)
+            .bind(serde_json::to_string(&names).unwrap_or_default())
+            .bind(h.t_s.len() as i64)
+            .bind(super::inputs::encode(&series))
+            .execute(&mut *tx)
+            .await?;
+        }
         sqlx::query("UPDATE jobs SET runs_done = ?2 WHERE id = ?1 AND state = 'running'")
             .bind(job_id)
             .bind(runs_done as i64)
             .execute(&mut *tx)
             .await?;
         tx.commit().await
+    }
+
+    /// The kept time histories of one run: channel names and columns (time first).
+    pub async fn run_history(
+        &self,
+        job_id: &str,
+        run_index: i64,
+    ) -> Result<Option<(Vec<String>, Vec<Vec<f64>>)>, sqlx::Error> {
+        let row = sqlx::query("SELECT channels, samples, data FROM run_histories WHERE job_id = ?1 AND run_index = ?2")
+            .bind(job_id)
+            .bind(run_index)
+            .fetch_optional(&self.pool)
+            .await?;
+        let Some(row) = row else { return Ok(None) };
+        let names: Vec<String> = serde_json::from_str(row.get::<&str, _>("channels"))
+            .map_err(|e| sqlx::Error::Decode(e.into()))?;
+        let samples: i64 = row.get("samples");
+        let data: Vec<u8> = row.get("data");
+        let columns = super::inputs::decode(&data, names.len() + 1, samples as usize)
+            .map_err(|e| sqlx::Error::Decode(e.into()))?;
+        Ok(Some((names, columns)))
     }
 
     /// Ends a running job; a job no longer running (cancelled meanwhile) is left alone.

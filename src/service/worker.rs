@@ -10,7 +10,7 @@ use tokio::sync::{watch, Notify};
 use super::inputs::FieldCache;
 use super::request::{FieldRef, NamedField, SimulationRequest};
 use super::store::{Job, JobState, Store};
-use crate::sim::{ExcitationField, Simulation, SolverOptions};
+use crate::sim::{ExcitationField, HistoryRequest, Simulation, SolverOptions, TimeHistory};
 
 /// Steps between two looks at the cancel flag inside a run.
 const STEPS_PER_CHECK: usize = 2000;
@@ -159,6 +159,13 @@ async fn run_job(shared: &Arc<Shared>, job: Job, mut shutdown: watch::Receiver<b
         }
     };
     let options = request.solver.unwrap_or_default();
+    let history = match request.history.as_ref().map(|h| h.request()).transpose() {
+        Ok(h) => h,
+        Err(e) => {
+            fail(shared, &id, &e).await;
+            return;
+        }
+    };
     let stop = Arc::new(AtomicBool::new(false));
     // Cancellation and shutdown reach the running job through one flag, checked
     // every few thousand steps: well within a second.
@@ -180,13 +187,18 @@ async fn run_job(shared: &Arc<Shared>, job: Job, mut shutdown: watch::Receiver<b
     };
     let mut outcome = Ok(());
     for (index, scenario) in scenarios.into_iter().enumerate() {
-        let (field, stop_flag) = (field.clone(), stop.clone());
-        let run =
-            tokio::task::spawn_blocking(move || run_one(&field, &scenario, &options, &stop_flag))
-                .await;
+        let (field, stop_flag, history) = (field.clone(), stop.clone(), history.clone());
+        let run = tokio::task::spawn_blocking(move || {
+            run_one(&field, &scenario, &options, history.as_ref(), &stop_flag)
+        })
+        .await;
         match run {
-            Ok(Ok(Some(summary))) => {
-                if let Err(e) = shared.store.put_run(&id, index, &summary, index + 1).await {
+            Ok(Ok(Some((summary, history)))) => {
+                let stored = shared
+                    .store
+                    .put_run(&id, index, &summary, history.as_ref(), index + 1)
+                    .await;
+                if let Err(e) = stored {
                     outcome = Err(format!("storing run {index}: {e}"));
                     break;
                 }
@@ -241,15 +253,16 @@ fn run_one(
     field: &ExcitationField,
     scenario: &crate::sim::Scenario,
     options: &SolverOptions,
+    history: Option<&HistoryRequest>,
     stop: &AtomicBool,
-) -> Result<Option<String>, String> {
-    let mut sim = Simulation::new(field, scenario, options, None).map_err(|e| e.to_string())?;
+) -> Result<Option<(String, Option<TimeHistory>)>, String> {
+    let mut sim = Simulation::new(field, scenario, options, history).map_err(|e| e.to_string())?;
     while sim.advance(STEPS_PER_CHECK) {
         if stop.load(Ordering::Relaxed) {
             return Ok(None);
         }
     }
-    serde_json::to_string(&sim.finish().summary)
-        .map(Some)
-        .map_err(|e| e.to_string())
+    let out = sim.finish();
+    let summary = serde_json::to_string(&out.summary).map_err(|e| e.to_string())?;
+    Ok(Some((summary, history.map(|_| out.history))))
 }
