@@ -913,3 +913,38 @@ fn time_histories_come_back_as_json_columns_or_csv() {
         "{problem}"
     );
 }
+
+#[test]
+fn browsers_may_call_from_configured_origins_and_requests_carry_ids() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = Server::start(dir.path(), &["--cors-origin", "https://dash.example"]);
+    let c = client();
+    let r = c
+        .request(reqwest::Method::OPTIONS, s.url("/v1/simulations"))
+        .header("Origin", "https://dash.example")
+        .header("Access-Control-Request-Method", "POST")
+        .header(
+            "Access-Control-Request-Headers",
+            "authorization,content-type",
+        )
+        .send()
+        .unwrap();
+    assert_eq!(
+        r.headers()["access-control-allow-origin"],
+        "https://dash.example"
+    );
+    let r = c
+        .get(s.url("/healthz"))
+        .header("Origin", "https://evil.example")
+        .send()
+        .unwrap();
+    assert!(!r.headers().contains_key("access-control-allow-origin"));
+    // Every answer carries a request id (the client's, or a new one) for the logs.
+    assert!(r.headers().contains_key("x-request-id"));
+    let r = c
+        .get(s.url("/healthz"))
+        .header("x-request-id", "abc-123")
+        .send()
+        .unwrap();
+    assert_eq!(r.headers()["x-request-id"], "abc-123");
+}

@@ -118,6 +118,20 @@ enum Command {
         /// `anonymous`); refused unless --listen is a loopback address.
         #[arg(long, env = "QUAKEDRIVE_ALLOW_ANONYMOUS")]
         allow_anonymous: bool,
+        /// Origin a browser dashboard may call from (CORS), e.g. https://dash.example;
+        /// repeat for several.
+        #[arg(
+            long = "cors-origin",
+            env = "QUAKEDRIVE_CORS_ORIGINS",
+            value_delimiter = ','
+        )]
+        cors_origins: Vec<String>,
+        /// Longest time to produce a response [s] (408 beyond).
+        #[arg(long, env = "QUAKEDRIVE_REQUEST_TIMEOUT_S", default_value_t = 60)]
+        request_timeout_s: u64,
+        /// Log as JSON lines (for log collectors) instead of text.
+        #[arg(long, env = "QUAKEDRIVE_LOG_JSON")]
+        log_json: bool,
     },
     /// Manage the service's API keys.
     Keys {
@@ -393,14 +407,20 @@ fn run(cli: Cli) -> Result<(), String> {
             queue_depth,
             upload_limit_mib,
             allow_anonymous,
+            cors_origins,
+            request_timeout_s,
+            log_json,
         } => {
-            tracing_subscriber::fmt()
-                .with_env_filter(
-                    tracing_subscriber::EnvFilter::try_from_default_env()
-                        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
-                )
-                .with_writer(std::io::stderr)
-                .init();
+            let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+            let logs = tracing_subscriber::fmt()
+                .with_env_filter(filter)
+                .with_writer(std::io::stderr);
+            if log_json {
+                logs.json().init();
+            } else {
+                logs.init();
+            }
             let workers = workers
                 .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
             let settings = crate::service::Settings {
@@ -410,6 +430,8 @@ fn run(cli: Cli) -> Result<(), String> {
                 queue_depth,
                 upload_limit_bytes: upload_limit_mib.saturating_mul(1024 * 1024),
                 allow_anonymous,
+                cors_origins,
+                request_timeout_s,
             };
             let runtime = tokio::runtime::Runtime::new().map_err(|e| e.to_string())?;
             runtime.block_on(crate::service::run(settings))

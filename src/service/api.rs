@@ -32,6 +32,10 @@ pub struct ApiState {
     pub upload_limit_bytes: usize,
     /// Development mode: requests without a key act as tenant `anonymous`.
     pub anonymous: bool,
+    /// Origins browsers may call from (CORS); empty: none.
+    pub cors_origins: Vec<axum::http::HeaderValue>,
+    /// Longest time to produce a response (event streams are not cut once started).
+    pub request_timeout: std::time::Duration,
 }
 
 /// The routes of the service.
@@ -76,6 +80,16 @@ pub fn router(state: ApiState) -> Router {
         .layer(axum::middleware::from_fn_with_state(
             state.clone(),
             count_requests,
+        ))
+        .layer(tower_http::timeout::TimeoutLayer::with_status_code(
+            StatusCode::REQUEST_TIMEOUT,
+            state.request_timeout,
+        ))
+        .layer(cors(&state.cors_origins))
+        .layer(tower_http::trace::TraceLayer::new_for_http().make_span_with(request_span))
+        .layer(tower_http::request_id::PropagateRequestIdLayer::x_request_id())
+        .layer(tower_http::request_id::SetRequestIdLayer::x_request_id(
+            tower_http::request_id::MakeRequestUuid,
         ))
         .with_state(state)
 }
@@ -431,4 +445,29 @@ async fn history(
         body.insert(names[i].clone(), json!(pick(&columns[i + 1])));
     }
     Ok(Json(serde_json::Value::Object(body)).into_response())
+}
+
+/// The log span of a request, with the request id a client can quote.
+fn request_span(request: &axum::extract::Request) -> tracing::Span {
+    let id = request
+        .headers()
+        .get("x-request-id")
+        .and_then(|v| v.to_str().ok())
+        .unwrap_or("-");
+    tracing::info_span!("request", method = %request.method(), path = %request.uri().path(), request_id = %id)
+}
+
+/// CORS for browser dashboards: only the configured origins, the methods and headers the
+/// API uses.
+fn cors(origins: &[axum::http::HeaderValue]) -> tower_http::cors::CorsLayer {
+    use axum::http::Method;
+    tower_http::cors::CorsLayer::new()
+        .allow_origin(origins.to_vec())
+        .allow_methods([Method::GET, Method::POST, Method::DELETE])
+        .allow_headers([
+            header::AUTHORIZATION,
+            header::CONTENT_TYPE,
+            header::HeaderName::from_static("idempotency-key"),
+        ])
+        .expose_headers([header::LOCATION, header::RETRY_AFTER])
 }

@@ -45,6 +45,10 @@ pub struct Settings {
     /// Development mode: requests without an API key act as tenant `anonymous`
     /// (only on a loopback address).
     pub allow_anonymous: bool,
+    /// Origins browser dashboards may call from (CORS).
+    pub cors_origins: Vec<String>,
+    /// Longest time to produce a response [s].
+    pub request_timeout_s: u64,
 }
 
 /// Runs the service until Ctrl-C or SIGTERM: stops taking requests, lets running jobs
@@ -95,6 +99,8 @@ pub async fn run(settings: Settings) -> Result<(), String> {
         queue_depth: settings.queue_depth,
         upload_limit_bytes: settings.upload_limit_bytes,
         anonymous: settings.allow_anonymous,
+        cors_origins: cors_origins(&settings.cors_origins)?,
+        request_timeout: std::time::Duration::from_secs(settings.request_timeout_s.max(1)),
     });
     axum::serve(listener, app)
         .with_graceful_shutdown(shutdown_signal())
@@ -106,6 +112,16 @@ pub async fn run(settings: Settings) -> Result<(), String> {
     }
     tracing::info!("stopped");
     Ok(())
+}
+
+fn cors_origins(origins: &[String]) -> Result<Vec<axum::http::HeaderValue>, String> {
+    origins
+        .iter()
+        .map(|o| {
+            axum::http::HeaderValue::from_str(o)
+                .map_err(|_| format!("--cors-origin `{o}` is not a valid origin"))
+        })
+        .collect()
 }
 
 /// Creates an API key for `tenant` in the database of `data_dir` and returns it.
