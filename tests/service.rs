@@ -401,6 +401,12 @@ fn uploaded_inputs_run_like_the_same_files_on_the_command_line() {
         "{}",
         got["measures"]["pga_m_s2"]
     );
+    // Measured on the deck axes, so the JMA intensity is there even for one component.
+    assert!(
+        got["measures"]["jma_class"].is_string(),
+        "{}",
+        got["measures"]
+    );
     let series: Value = c
         .get(s.url(&format!("/v1/ground-motions/{gm_id}/series")))
         .send()

@@ -19,7 +19,7 @@ use crate::input::axes::AxisMap;
 use crate::input::bridge::files::{read_deck_files, DeckFileOptions, DeckFormat, NamedText};
 use crate::input::describe::measure;
 use crate::input::motion::read_record;
-use crate::input::{AccelUnits, MotionFormat, ReadOptions};
+use crate::input::{AccelUnits, Component, MotionFormat, ReadOptions, Record, RecordMetadata};
 
 /// One uploaded file: its name and bytes.
 struct Upload {
@@ -171,11 +171,33 @@ pub async fn upload_ground_motion(
             None => AxisMap::default_for(&components, &label).map_err(|e| e.to_string())?,
         };
         let (motion, mapping) = map.apply(&components, &label).map_err(|e| e.to_string())?;
-        // Measures of the record on the deck axes (what the vehicles will feel off the deck).
-        let report = measure(&records, &[], None, 0.05).ok();
-        let source = json!({"files": report.as_ref().map(|r| &r.files), "axes": map, "mapping": mapping});
-        let measures = report.map(|r| json!({"pga_m_s2": r.pga_m_s2, "jma_intensity": r.jma_intensity, "jma_class": r.jma_class, "record": r.measures}));
-        Ok::<_, String>((motion, source, measures.unwrap_or(serde_json::Value::Null)))
+        // The measures of the motion on the deck axes: what vehicles feel off the deck.
+        let axes_record = Record {
+            metadata: RecordMetadata::default(),
+            components: ["X", "Y", "Z"]
+                .iter()
+                .enumerate()
+                .map(|(axis, name)| Component {
+                    name: (*name).to_owned(),
+                    azimuth_deg: None,
+                    vertical: axis == 2,
+                    dt_s: motion.dt_s(),
+                    accel_m_s2: motion.component(axis).to_vec(),
+                })
+                .collect(),
+        };
+        let measures = match measure(&[("deck axes".to_owned(), axes_record)], &[], None, 0.05) {
+            Ok(r) => json!({"pga_m_s2": r.pga_m_s2, "jma_intensity": r.jma_intensity, "jma_class": r.jma_class,
+                            "axes": r.measures}),
+            Err(e) => json!({"error": e}),
+        };
+        let files: Vec<_> = records
+            .iter()
+            .map(|(name, r)| json!({"file": name, "metadata": r.metadata,
+                                    "components": r.components.iter().map(|c| &c.name).collect::<Vec<_>>()}))
+            .collect();
+        let source = json!({"files": files, "axes": map, "mapping": mapping});
+        Ok::<_, String>((motion, source, measures))
     })
     .await?;
     let (motion, source, measures) = parsed;
