@@ -63,6 +63,11 @@ impl Drop for Server {
     }
 }
 
+/// GET `path` and parse the JSON answer.
+fn get_json(c: &Client, s: &Server, path: impl AsRef<str>) -> Value {
+    c.get(s.url(path.as_ref())).send().unwrap().json().unwrap()
+}
+
 fn client() -> Client {
     Client::builder()
         .timeout(Duration::from_secs(30))
@@ -78,12 +83,7 @@ fn submit(c: &Client, s: &Server, body: &Value) -> (u16, Value) {
 fn wait_for(c: &Client, s: &Server, id: &str, state: &str, limit: Duration) -> Value {
     let start = Instant::now();
     loop {
-        let job: Value = c
-            .get(s.url(&format!("/v1/simulations/{id}")))
-            .send()
-            .unwrap()
-            .json()
-            .unwrap();
+        let job: Value = get_json(&c, &s, format!("/v1/simulations/{id}"));
         if job["state"] == state {
             return job;
         }
@@ -126,12 +126,7 @@ fn a_simulation_goes_from_submission_to_result() {
     let done = wait_for(&c, &s, id, "succeeded", Duration::from_secs(20));
     assert_eq!(done["runs_done"], 2);
     assert_eq!(done["progress"], 1.0);
-    let result: Value = c
-        .get(s.url(&format!("/v1/simulations/{id}/result")))
-        .send()
-        .unwrap()
-        .json()
-        .unwrap();
+    let result: Value = get_json(&c, &s, format!("/v1/simulations/{id}/result"));
     // The service's results are the library's, bit for bit.
     let field = example_field();
     let expected = [
@@ -306,12 +301,7 @@ fn jobs_survive_a_crash_of_the_server() {
     for (id, speed) in ids.iter().zip([0.0, 10.0, 20.0]) {
         let job = wait_for(&c, &s, id, "succeeded", Duration::from_secs(120));
         assert_eq!(job["runs_done"], 40);
-        let result: Value = c
-            .get(s.url(&format!("/v1/simulations/{id}/result")))
-            .send()
-            .unwrap()
-            .json()
-            .unwrap();
+        let result: Value = get_json(&c, &s, format!("/v1/simulations/{id}/result"));
         let runs = result["runs"].as_array().unwrap();
         assert_eq!(runs.len(), 40, "every run exactly once");
         // Spot-check against the library: the re-run wrote the right results.
@@ -330,12 +320,7 @@ fn jobs_survive_a_crash_of_the_server() {
             direct.max_lateral_displacement_window.value
         );
     }
-    let first: Value = c
-        .get(s.url(&format!("/v1/simulations/{}", ids[0])))
-        .send()
-        .unwrap()
-        .json()
-        .unwrap();
+    let first: Value = get_json(&c, &s, format!("/v1/simulations/{}", ids[0]));
     assert!(
         first["attempts"].as_i64().unwrap() >= 2,
         "the interrupted job ran again: {first}"
@@ -390,12 +375,7 @@ fn uploaded_inputs_run_like_the_same_files_on_the_command_line() {
     let gm: Value = r.json().unwrap();
     let gm_id = gm["ground_motion"]["id"].as_str().unwrap().to_owned();
     assert_eq!(gm["ground_motion"]["dt_s"], 0.01);
-    let got: Value = c
-        .get(s.url(&format!("/v1/ground-motions/{gm_id}")))
-        .send()
-        .unwrap()
-        .json()
-        .unwrap();
+    let got: Value = get_json(&c, &s, format!("/v1/ground-motions/{gm_id}"));
     assert!(
         (got["measures"]["pga_m_s2"].as_f64().unwrap() - 1.2).abs() < 0.01,
         "{}",
@@ -407,19 +387,9 @@ fn uploaded_inputs_run_like_the_same_files_on_the_command_line() {
         "{}",
         got["measures"]
     );
-    let series: Value = c
-        .get(s.url(&format!("/v1/ground-motions/{gm_id}/series")))
-        .send()
-        .unwrap()
-        .json()
-        .unwrap();
+    let series: Value = get_json(&c, &s, format!("/v1/ground-motions/{gm_id}/series"));
     assert_eq!(series["y_m_s2"].as_array().unwrap().len(), 601);
-    let list: Value = c
-        .get(s.url("/v1/ground-motions?limit=10"))
-        .send()
-        .unwrap()
-        .json()
-        .unwrap();
+    let list: Value = get_json(&c, &s, "/v1/ground-motions?limit=10");
     assert_eq!(list["items"].as_array().unwrap().len(), 1);
 
     let form = reqwest::blocking::multipart::Form::new()
@@ -452,12 +422,7 @@ fn uploaded_inputs_run_like_the_same_files_on_the_command_line() {
     assert_eq!(code, 202, "{job}");
     let id = job["id"].as_str().unwrap();
     wait_for(&c, &s, id, "succeeded", Duration::from_secs(20));
-    let result: Value = c
-        .get(s.url(&format!("/v1/simulations/{id}/result")))
-        .send()
-        .unwrap()
-        .json()
-        .unwrap();
+    let result: Value = get_json(&c, &s, format!("/v1/simulations/{id}/result"));
 
     // The same files through the command-line loader give the same run, bit for bit.
     use quakedrive::cli::load::{load_field, BridgeArgs, GroundArgs};
@@ -503,12 +468,7 @@ fn uploaded_inputs_run_like_the_same_files_on_the_command_line() {
     // Restarted, everything is still there.
     drop(s);
     let s = Server::start(dir.path(), &[]);
-    let again: Value = c
-        .get(s.url(&format!("/v1/simulations/{id}/result")))
-        .send()
-        .unwrap()
-        .json()
-        .unwrap();
+    let again: Value = get_json(&c, &s, format!("/v1/simulations/{id}/result"));
     assert_eq!(again["runs"], result["runs"]);
 }
 
@@ -843,12 +803,7 @@ fn time_histories_come_back_as_json_columns_or_csv() {
     assert_eq!(code, 202, "{job}");
     let id = job["id"].as_str().unwrap();
     wait_for(&c, &s, id, "succeeded", Duration::from_secs(20));
-    let h: Value = c
-        .get(s.url(&format!("/v1/simulations/{id}/runs/0/history")))
-        .send()
-        .unwrap()
-        .json()
-        .unwrap();
+    let h: Value = get_json(&c, &s, format!("/v1/simulations/{id}/runs/0/history"));
     // The library's run with the same request, sample for sample.
     let field = example_field();
     let scenario = Scenario::new(

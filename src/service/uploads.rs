@@ -83,14 +83,21 @@ async fn off_thread<T: Send + 'static>(
         .map_err(ApiError::BadRequest)
 }
 
-/// Another tenant's inputs answer as if they did not exist.
-async fn owned(
+/// Another tenant's inputs answer as if they did not exist: 404 unless `tenant` owns `id`.
+async fn require_owned(
     state: &ApiState,
     table: InputTable,
     id: &str,
     tenant: &str,
-) -> Result<bool, ApiError> {
-    Ok(state.shared.store.owner(table, id).await?.as_deref() == Some(tenant))
+) -> Result<(), ApiError> {
+    if state.shared.store.owner(table, id).await?.as_deref() == Some(tenant) {
+        return Ok(());
+    }
+    let what = match table {
+        InputTable::GroundMotions => "ground motion",
+        InputTable::BridgeResponses => "bridge response",
+    };
+    Err(ApiError::NotFound(format!("no {what} {id}")))
 }
 
 /// A body that could not be read: too large (413, the limit is a setting) or broken.
@@ -254,9 +261,7 @@ pub async fn get_ground_motion(
     Tenant(tenant): Tenant,
     Path(id): Path<String>,
 ) -> Result<Response, ApiError> {
-    if !owned(&state, InputTable::GroundMotions, &id, &tenant).await? {
-        return Err(ApiError::NotFound(format!("no ground motion {id}")));
-    }
+    require_owned(&state, InputTable::GroundMotions, &id, &tenant).await?;
     let (info, source, measures) = state
         .shared
         .store
@@ -279,9 +284,7 @@ pub async fn get_ground_motion_series(
     Tenant(tenant): Tenant,
     Path(id): Path<String>,
 ) -> Result<Response, ApiError> {
-    if !owned(&state, InputTable::GroundMotions, &id, &tenant).await? {
-        return Err(ApiError::NotFound(format!("no ground motion {id}")));
-    }
+    require_owned(&state, InputTable::GroundMotions, &id, &tenant).await?;
     let g = state
         .shared
         .store
@@ -297,9 +300,7 @@ pub async fn delete_ground_motion(
     Tenant(tenant): Tenant,
     Path(id): Path<String>,
 ) -> Result<Response, ApiError> {
-    if !owned(&state, InputTable::GroundMotions, &id, &tenant).await? {
-        return Err(ApiError::NotFound(format!("no ground motion {id}")));
-    }
+    require_owned(&state, InputTable::GroundMotions, &id, &tenant).await?;
     match state.shared.store.delete_ground_motion(&id).await? {
         None => Err(ApiError::NotFound(format!("no ground motion {id}"))),
         Some(false) => Err(ApiError::Conflict(format!(
@@ -339,19 +340,21 @@ pub async fn upload_bridge_response(
     request: Request,
 ) -> Result<Response, ApiError> {
     let units = read_options(None, query.units.as_deref(), None)?.units;
-    if !owned(
+    // Named by the request but not the tenant's: a bad request rather than a 404.
+    require_owned(
         &state,
         InputTable::GroundMotions,
         &query.ground_motion,
         &tenant,
     )
-    .await?
-    {
-        return Err(ApiError::BadRequest(format!(
+    .await
+    .map_err(|e| match e {
+        ApiError::NotFound(_) => ApiError::BadRequest(format!(
             "ground_motion: no ground motion {}",
             query.ground_motion
-        )));
-    }
+        )),
+        other => other,
+    })?;
     let files = uploads(request, "deck.json").await?;
     let ground = state
         .shared
@@ -430,9 +433,7 @@ pub async fn get_bridge_response(
     Tenant(tenant): Tenant,
     Path(id): Path<String>,
 ) -> Result<Response, ApiError> {
-    if !owned(&state, InputTable::BridgeResponses, &id, &tenant).await? {
-        return Err(ApiError::NotFound(format!("no bridge response {id}")));
-    }
+    require_owned(&state, InputTable::BridgeResponses, &id, &tenant).await?;
     let (info, source) = state
         .shared
         .store
