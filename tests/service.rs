@@ -83,7 +83,7 @@ fn submit(c: &Client, s: &Server, body: &Value) -> (u16, Value) {
 fn wait_for(c: &Client, s: &Server, id: &str, state: &str, limit: Duration) -> Value {
     let start = Instant::now();
     loop {
-        let job: Value = get_json(&c, &s, format!("/v1/simulations/{id}"));
+        let job: Value = get_json(c, s, format!("/v1/simulations/{id}"));
         if job["state"] == state {
             return job;
         }
