@@ -1,5 +1,11 @@
 //! The HTTP service as clients meet it: the real binary on a random loopback port with a
-//! fresh SQLite database, driven over HTTP; a crash test kills it with SIGKILL mid-job.
+//! fresh database, driven over HTTP; a crash test kills it with SIGKILL mid-job.
+//!
+//! Every test runs twice, on an embedded SQLite database (module `sqlite`) and on a fresh
+//! PostgreSQL database (module `postgres`) at `QUAKEDRIVE_TEST_POSTGRES` (default
+//! `postgres://postgres@127.0.0.1:5432/postgres`, where the test creates and drops its own
+//! database). Without a reachable PostgreSQL the `postgres` tests skip with a message, unless
+//! `QUAKEDRIVE_REQUIRE_POSTGRES` is set (as CI does), when they fail.
 
 use std::io::{BufRead, BufReader};
 use std::path::Path;
@@ -18,17 +24,17 @@ struct Server {
 
 impl Server {
     /// In the development mode (no API keys needed).
-    fn start(data_dir: &Path, extra: &[&str]) -> Server {
+    fn start(db: &Db, extra: &[&str]) -> Server {
         let mut args = vec!["--allow-anonymous"];
         args.extend_from_slice(extra);
-        Server::start_with_keys(data_dir, &args)
+        Server::start_with_keys(db, &args)
     }
 
     /// Requiring API keys.
-    fn start_with_keys(data_dir: &Path, extra: &[&str]) -> Server {
+    fn start_with_keys(db: &Db, extra: &[&str]) -> Server {
         let mut child = Command::new(env!("CARGO_BIN_EXE_quakedrive"))
-            .args(["serve", "--listen", "127.0.0.1:0", "--data-dir"])
-            .arg(data_dir)
+            .args(["serve", "--listen", "127.0.0.1:0"])
+            .args(db.args())
             .args(extra)
             .stdout(Stdio::piped())
             .stderr(Stdio::null())
@@ -61,6 +67,115 @@ impl Drop for Server {
         let _ = self.child.kill();
         let _ = self.child.wait();
     }
+}
+
+/// The database engines the service runs on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Backend {
+    Sqlite,
+    Postgres,
+}
+
+/// A fresh database for one test: a temporary directory (the SQLite file, or just the
+/// test's files) and, on PostgreSQL, a database of its own, dropped at the end.
+struct Db {
+    dir: tempfile::TempDir,
+    postgres: Option<(String, String)>,
+}
+
+fn postgres_admin_url() -> String {
+    std::env::var("QUAKEDRIVE_TEST_POSTGRES")
+        .unwrap_or_else(|_| "postgres://postgres@127.0.0.1:5432/postgres".to_owned())
+}
+
+fn on_postgres<T>(
+    work: impl std::future::Future<Output = Result<T, sqlx::Error>>,
+) -> Result<T, sqlx::Error> {
+    tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .unwrap()
+        .block_on(work)
+}
+
+impl Db {
+    /// `None` (after saying why) when PostgreSQL is asked for and cannot be reached.
+    fn new(backend: Backend) -> Option<Db> {
+        let dir = tempfile::tempdir().unwrap();
+        if backend == Backend::Sqlite {
+            return Some(Db {
+                dir,
+                postgres: None,
+            });
+        }
+        let admin = postgres_admin_url();
+        let name = format!("quakedrive_test_{}", uuid::Uuid::new_v4().simple());
+        let created = on_postgres(async {
+            use sqlx::Connection;
+            let mut conn = sqlx::PgConnection::connect(&admin).await?;
+            sqlx::Executor::execute(&mut conn, format!("CREATE DATABASE {name}").as_str()).await?;
+            conn.close().await
+        });
+        match created {
+            Ok(()) => {
+                let (base, _) = admin.rsplit_once('/').expect("the URL names a database");
+                Some(Db {
+                    dir,
+                    postgres: Some((admin.clone(), format!("{base}/{name}"))),
+                })
+            }
+            Err(e) if std::env::var_os("QUAKEDRIVE_REQUIRE_POSTGRES").is_some() => {
+                panic!("PostgreSQL at {admin} is required (QUAKEDRIVE_REQUIRE_POSTGRES) but: {e}")
+            }
+            Err(e) => {
+                eprintln!("skipped: no PostgreSQL at {admin} ({e}); set QUAKEDRIVE_TEST_POSTGRES to test on one");
+                None
+            }
+        }
+    }
+
+    fn path(&self) -> &Path {
+        self.dir.path()
+    }
+
+    /// The server's flags for this database.
+    fn args(&self) -> Vec<String> {
+        let mut args = vec!["--data-dir".to_owned(), self.path().display().to_string()];
+        if let Some((_, url)) = &self.postgres {
+            args.extend(["--database-url".to_owned(), url.clone()]);
+        }
+        args
+    }
+}
+
+impl Drop for Db {
+    fn drop(&mut self) {
+        if let Some((admin, url)) = &self.postgres {
+            let name = url.rsplit('/').next().unwrap_or_default().to_owned();
+            let _ = on_postgres(async {
+                use sqlx::Connection;
+                let mut conn = sqlx::PgConnection::connect(admin).await?;
+                sqlx::Executor::execute(
+                    &mut conn,
+                    format!("DROP DATABASE IF EXISTS {name} WITH (FORCE)").as_str(),
+                )
+                .await?;
+                conn.close().await
+            });
+        }
+    }
+}
+
+/// Runs each test on both engines: `sqlite::name` and `postgres::name`.
+macro_rules! on_both_backends {
+    ($($name:ident),* $(,)?) => {
+        mod sqlite {
+            $(#[test] fn $name() { super::$name(super::Backend::Sqlite) })*
+        }
+        mod postgres {
+            $(#[test] fn $name() { super::$name(super::Backend::Postgres) })*
+        }
+    };
 }
 
 /// GET `path` and parse the JSON answer.
@@ -96,10 +211,9 @@ fn wait_for(c: &Client, s: &Server, id: &str, state: &str, limit: Duration) -> V
     }
 }
 
-#[test]
-fn a_simulation_goes_from_submission_to_result() {
-    let dir = tempfile::tempdir().unwrap();
-    let s = Server::start(dir.path(), &[]);
+fn a_simulation_goes_from_submission_to_result(backend: Backend) {
+    let Some(db) = Db::new(backend) else { return };
+    let s = Server::start(&db, &[]);
     let c = client();
     assert_eq!(
         c.get(s.url("/healthz")).send().unwrap().text().unwrap(),
@@ -154,10 +268,9 @@ fn a_simulation_goes_from_submission_to_result() {
     }
 }
 
-#[test]
-fn bad_requests_get_problem_documents() {
-    let dir = tempfile::tempdir().unwrap();
-    let s = Server::start(dir.path(), &[]);
+fn bad_requests_get_problem_documents(backend: Backend) {
+    let Some(db) = Db::new(backend) else { return };
+    let s = Server::start(&db, &[]);
     let c = client();
     let cases = [
         (
@@ -204,10 +317,9 @@ fn bad_requests_get_problem_documents() {
     assert_eq!(r.headers()["content-type"], "application/problem+json");
 }
 
-#[test]
-fn retries_with_an_idempotency_key_create_one_job_and_cancel_stops_one() {
-    let dir = tempfile::tempdir().unwrap();
-    let s = Server::start(dir.path(), &["--workers", "1"]);
+fn retries_with_an_idempotency_key_create_one_job_and_cancel_stops_one(backend: Backend) {
+    let Some(db) = Db::new(backend) else { return };
+    let s = Server::start(&db, &["--workers", "1"]);
     let c = client();
     // A long job: 400 runs of a vehicle at rest.
     let runs: Vec<Value> = (0..400)
@@ -257,10 +369,9 @@ fn retries_with_an_idempotency_key_create_one_job_and_cancel_stops_one() {
     assert!(cancelled["runs_done"].as_i64().unwrap() < 400);
 }
 
-#[test]
-fn a_full_queue_answers_503_with_retry_after() {
-    let dir = tempfile::tempdir().unwrap();
-    let s = Server::start(dir.path(), &["--workers", "1", "--queue-depth", "1"]);
+fn a_full_queue_answers_503_with_retry_after(backend: Backend) {
+    let Some(db) = Db::new(backend) else { return };
+    let s = Server::start(&db, &["--workers", "1", "--queue-depth", "1"]);
     let c = client();
     let runs: Vec<Value> = (0..300)
         .map(|_| json!({"vehicle": "bus", "speed_m_s": 0.0}))
@@ -281,10 +392,9 @@ fn a_full_queue_answers_503_with_retry_after() {
     assert!(r.headers().contains_key("retry-after"));
 }
 
-#[test]
-fn jobs_survive_a_crash_of_the_server() {
-    let dir = tempfile::tempdir().unwrap();
-    let s = Server::start(dir.path(), &["--workers", "2"]);
+fn jobs_survive_a_crash_of_the_server(backend: Backend) {
+    let Some(db) = Db::new(backend) else { return };
+    let s = Server::start(&db, &["--workers", "2"]);
     let c = client();
     let mut ids = Vec::new();
     for speed in [0.0, 10.0, 20.0] {
@@ -296,7 +406,7 @@ fn jobs_survive_a_crash_of_the_server() {
     }
     wait_for(&c, &s, &ids[0], "running", Duration::from_secs(20));
     s.kill(); // SIGKILL: no chance to clean up
-    let s = Server::start(dir.path(), &["--workers", "2"]);
+    let s = Server::start(&db, &["--workers", "2"]);
     let field = example_field();
     for (id, speed) in ids.iter().zip([0.0, 10.0, 20.0]) {
         let job = wait_for(&c, &s, id, "succeeded", Duration::from_secs(120));
@@ -358,12 +468,11 @@ fn write_inputs(dir: &Path) {
     .unwrap();
 }
 
-#[test]
-fn uploaded_inputs_run_like_the_same_files_on_the_command_line() {
-    let dir = tempfile::tempdir().unwrap();
+fn uploaded_inputs_run_like_the_same_files_on_the_command_line(backend: Backend) {
+    let Some(db) = Db::new(backend) else { return };
     let files = tempfile::tempdir().unwrap();
     write_inputs(files.path());
-    let s = Server::start(dir.path(), &[]);
+    let s = Server::start(&db, &[]);
     let c = client();
     let record = std::fs::read(files.path().join("record.txt")).unwrap();
     let r = c
@@ -467,15 +576,14 @@ fn uploaded_inputs_run_like_the_same_files_on_the_command_line() {
     assert_eq!(r.status().as_u16(), 409);
     // Restarted, everything is still there.
     drop(s);
-    let s = Server::start(dir.path(), &[]);
+    let s = Server::start(&db, &[]);
     let again: Value = get_json(&c, &s, format!("/v1/simulations/{id}/result"));
     assert_eq!(again["runs"], result["runs"]);
 }
 
-#[test]
-fn bad_uploads_name_the_problem() {
-    let dir = tempfile::tempdir().unwrap();
-    let s = Server::start(dir.path(), &["--upload-limit-mib", "1"]);
+fn bad_uploads_name_the_problem(backend: Backend) {
+    let Some(db) = Db::new(backend) else { return };
+    let s = Server::start(&db, &["--upload-limit-mib", "1"]);
     // A server refusing an oversize body closes that connection before reading it all:
     // no connection reuse, so the next request does not meet a closed socket.
     let c = Client::builder()
@@ -552,10 +660,10 @@ fn bad_uploads_name_the_problem() {
     );
 }
 
-fn create_key(data_dir: &Path, name: &str) -> String {
+fn create_key(db: &Db, name: &str) -> String {
     let out = Command::new(env!("CARGO_BIN_EXE_quakedrive"))
-        .args(["keys", "create", "--name", name, "--data-dir"])
-        .arg(data_dir)
+        .args(["keys", "create", "--name", name])
+        .args(db.args())
         .output()
         .unwrap();
     assert!(
@@ -573,13 +681,12 @@ fn create_key(data_dir: &Path, name: &str) -> String {
     lines[0].to_owned()
 }
 
-#[test]
-fn api_keys_separate_tenants() {
-    let dir = tempfile::tempdir().unwrap();
-    let alice = create_key(dir.path(), "alice");
-    let bob = create_key(dir.path(), "bob");
+fn api_keys_separate_tenants(backend: Backend) {
+    let Some(db) = Db::new(backend) else { return };
+    let alice = create_key(&db, "alice");
+    let bob = create_key(&db, "bob");
     assert_ne!(alice, bob);
-    let s = Server::start_with_keys(dir.path(), &[]);
+    let s = Server::start_with_keys(&db, &[]);
     let c = client();
     let body = json!({"field": "example", "vehicles": [{"vehicle": "car", "speed_m_s": 10.0}]});
     // No key, a malformed header, an unknown key: 401 with a problem document.
@@ -720,10 +827,9 @@ fn anonymous_access_is_refused_off_loopback() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("loopback"));
 }
 
-#[test]
-fn the_event_stream_follows_a_job_to_its_end_and_metrics_count_it() {
-    let dir = tempfile::tempdir().unwrap();
-    let s = Server::start(dir.path(), &["--workers", "1"]);
+fn the_event_stream_follows_a_job_to_its_end_and_metrics_count_it(backend: Backend) {
+    let Some(db) = Db::new(backend) else { return };
+    let s = Server::start(&db, &["--workers", "1"]);
     let c = client();
     let runs: Vec<Value> = (0..20)
         .map(|i| json!({"vehicle": "car", "speed_m_s": 20.0, "origin_chainage_m": 10.0 * i as f64}))
@@ -776,10 +882,9 @@ fn the_event_stream_follows_a_job_to_its_end_and_metrics_count_it() {
     );
 }
 
-#[test]
-fn json_requests_stay_small() {
-    let dir = tempfile::tempdir().unwrap();
-    let s = Server::start(dir.path(), &[]);
+fn json_requests_stay_small(backend: Backend) {
+    let Some(db) = Db::new(backend) else { return };
+    let s = Server::start(&db, &[]);
     let c = client();
     let padding = "x".repeat(3 * 1024 * 1024);
     let body = format!(r#"{{"field": "example", "vehicles": [], "pad": "{padding}"}}"#);
@@ -792,10 +897,9 @@ fn json_requests_stay_small() {
     assert_eq!(r.status().as_u16(), 413);
 }
 
-#[test]
-fn time_histories_come_back_as_json_columns_or_csv() {
-    let dir = tempfile::tempdir().unwrap();
-    let s = Server::start(dir.path(), &[]);
+fn time_histories_come_back_as_json_columns_or_csv(backend: Backend) {
+    let Some(db) = Db::new(backend) else { return };
+    let s = Server::start(&db, &[]);
     let c = client();
     let body = json!({"field": "example", "vehicles": [{"vehicle": "bus", "speed_m_s": 15.0}],
                       "history": {"decimation": 20, "channels": ["chainage_m", "lat_disp_rel_m", "normal_load_fl_n"]}});
@@ -875,10 +979,9 @@ fn time_histories_come_back_as_json_columns_or_csv() {
     );
 }
 
-#[test]
-fn browsers_may_call_from_configured_origins_and_requests_carry_ids() {
-    let dir = tempfile::tempdir().unwrap();
-    let s = Server::start(dir.path(), &["--cors-origin", "https://dash.example"]);
+fn browsers_may_call_from_configured_origins_and_requests_carry_ids(backend: Backend) {
+    let Some(db) = Db::new(backend) else { return };
+    let s = Server::start(&db, &["--cors-origin", "https://dash.example"]);
     let c = client();
     let r = c
         .request(reqwest::Method::OPTIONS, s.url("/v1/simulations"))
@@ -909,3 +1012,18 @@ fn browsers_may_call_from_configured_origins_and_requests_carry_ids() {
         .unwrap();
     assert_eq!(r.headers()["x-request-id"], "abc-123");
 }
+
+on_both_backends!(
+    a_simulation_goes_from_submission_to_result,
+    bad_requests_get_problem_documents,
+    retries_with_an_idempotency_key_create_one_job_and_cancel_stops_one,
+    a_full_queue_answers_503_with_retry_after,
+    jobs_survive_a_crash_of_the_server,
+    uploaded_inputs_run_like_the_same_files_on_the_command_line,
+    bad_uploads_name_the_problem,
+    api_keys_separate_tenants,
+    the_event_stream_follows_a_job_to_its_end_and_metrics_count_it,
+    json_requests_stay_small,
+    time_histories_come_back_as_json_columns_or_csv,
+    browsers_may_call_from_configured_origins_and_requests_carry_ids,
+);

@@ -13,6 +13,7 @@ use crate::example::example_field;
 use crate::input::axes::{AxisMap, Selector};
 use crate::input::bridge::files::{DeckFileOptions, DeckFormat};
 use crate::input::{AccelUnits, MotionFormat, ReadOptions};
+use crate::service::store::Database;
 use crate::sim::{
     simulate, Channel, ExcitationField, HistoryRequest, Origin, Preset, Scenario, SolverOptions,
     SummaryWindow, Travel, VehicleParams,
@@ -97,7 +98,8 @@ enum Command {
     },
     /// Print the preset vehicles (car, bus, truck) as JSON.
     Presets,
-    /// Run the HTTP service on an embedded SQLite database in --data-dir.
+    /// Run the HTTP service on an embedded SQLite database in --data-dir, or on the
+    /// PostgreSQL database of --database-url.
     Serve {
         /// Address to listen on (port 0: any free port; the first line on stdout says which).
         #[arg(long, env = "QUAKEDRIVE_LISTEN", default_value = "127.0.0.1:8080")]
@@ -105,6 +107,10 @@ enum Command {
         /// Directory of the embedded database (created when missing).
         #[arg(long, env = "QUAKEDRIVE_DATA_DIR", default_value = "quakedrive-data")]
         data_dir: PathBuf,
+        /// Database URL, e.g. postgres://user@host:5432/quakedrive (default: the
+        /// embedded SQLite database in --data-dir).
+        #[arg(long, env = "DATABASE_URL")]
+        database_url: Option<String>,
         /// Jobs run at the same time (default: the number of cores).
         #[arg(long, env = "QUAKEDRIVE_WORKERS")]
         workers: Option<usize>,
@@ -145,9 +151,12 @@ enum KeysCommand {
     /// Create an API key and print it (its only line on stdout; it is stored hashed and
     /// cannot be shown again).
     Create {
-        /// Directory of the service's database.
+        /// Directory of the service's embedded database.
         #[arg(long, env = "QUAKEDRIVE_DATA_DIR", default_value = "quakedrive-data")]
         data_dir: PathBuf,
+        /// The service's database URL when it is not the embedded one.
+        #[arg(long, env = "DATABASE_URL")]
+        database_url: Option<String>,
         /// A name for the key (who or what uses it).
         #[arg(long)]
         name: String,
@@ -390,19 +399,25 @@ fn run(cli: Cli) -> Result<(), String> {
             command:
                 KeysCommand::Create {
                     data_dir,
+                    database_url,
                     name,
                     tenant,
                 },
         } => {
             let runtime = tokio::runtime::Runtime::new().map_err(|e| e.to_string())?;
             let tenant = tenant.unwrap_or_else(|| name.clone());
-            let key = runtime.block_on(crate::service::create_key(&data_dir, &name, &tenant))?;
+            let key = runtime.block_on(crate::service::create_key(
+                &Database::from_settings(database_url, data_dir),
+                &name,
+                &tenant,
+            ))?;
             println!("{key}");
             Ok(())
         }
         Command::Serve {
             listen,
             data_dir,
+            database_url,
             workers,
             queue_depth,
             upload_limit_mib,
@@ -425,7 +440,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
             let settings = crate::service::Settings {
                 listen,
-                data_dir,
+                database: Database::from_settings(database_url, data_dir),
                 workers,
                 queue_depth,
                 upload_limit_bytes: upload_limit_mib.saturating_mul(1024 * 1024),

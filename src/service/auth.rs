@@ -35,7 +35,7 @@ impl Store {
             uuid::Uuid::new_v4().simple(),
             uuid::Uuid::new_v4().simple()
         );
-        sqlx::query("INSERT INTO api_keys (id, name, tenant, key_sha256, created_at) VALUES (?1, ?2, ?3, ?4, ?5)")
+        sqlx::query("INSERT INTO api_keys (id, name, tenant, key_sha256, created_at) VALUES ($1, $2, $3, $4, $5)")
             .bind(uuid::Uuid::new_v4().to_string())
             .bind(name)
             .bind(tenant)
@@ -48,7 +48,7 @@ impl Store {
 
     /// The tenant of `key`, if it is one of ours.
     pub async fn tenant_of_key(&self, key: &str) -> Result<Option<String>, sqlx::Error> {
-        sqlx::query_scalar("SELECT tenant FROM api_keys WHERE key_sha256 = ?1")
+        sqlx::query_scalar("SELECT tenant FROM api_keys WHERE key_sha256 = $1")
             .bind(key_hash(key))
             .fetch_optional(self.pool())
             .await

@@ -99,7 +99,7 @@ impl Store {
         ]);
         sqlx::query(
             "INSERT INTO ground_motions (id, name, created_at, source, dt_s, samples, data, measures, tenant)
-             VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9)",
+             VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9)",
         )
         .bind(&id)
         .bind(name)
@@ -131,9 +131,9 @@ impl Store {
     ) -> Result<Vec<GroundMotionInfo>, sqlx::Error> {
         let rows = sqlx::query(
             "SELECT id, name, created_at, dt_s, samples FROM ground_motions
-             WHERE tenant = ?3
-               AND (?1 IS NULL OR (created_at, id) > (SELECT created_at, id FROM ground_motions WHERE id = ?1))
-             ORDER BY created_at, id LIMIT ?2",
+             WHERE tenant = $3
+               AND ($1 IS NULL OR (created_at, id) > (SELECT created_at, id FROM ground_motions WHERE id = $1))
+             ORDER BY created_at, id LIMIT $2",
         )
         .bind(after)
         .bind(limit)
@@ -148,7 +148,7 @@ impl Store {
         &self,
         id: &str,
     ) -> Result<Option<(GroundMotionInfo, String, String)>, sqlx::Error> {
-        let row = sqlx::query("SELECT id, name, created_at, dt_s, samples, source, measures FROM ground_motions WHERE id = ?1")
+        let row = sqlx::query("SELECT id, name, created_at, dt_s, samples, source, measures FROM ground_motions WHERE id = $1")
             .bind(id)
             .fetch_optional(self.pool())
             .await?;
@@ -160,7 +160,7 @@ impl Store {
         &self,
         id: &str,
     ) -> Result<Option<GroundMotion>, sqlx::Error> {
-        let row = sqlx::query("SELECT dt_s, samples, data FROM ground_motions WHERE id = ?1")
+        let row = sqlx::query("SELECT dt_s, samples, data FROM ground_motions WHERE id = $1")
             .bind(id)
             .fetch_optional(self.pool())
             .await?;
@@ -181,7 +181,7 @@ impl Store {
     pub async fn delete_ground_motion(&self, id: &str) -> Result<Option<bool>, sqlx::Error> {
         let mut tx = self.pool().begin().await?;
         let exists: Option<String> =
-            sqlx::query_scalar("SELECT id FROM ground_motions WHERE id = ?1")
+            sqlx::query_scalar("SELECT id FROM ground_motions WHERE id = $1")
                 .bind(id)
                 .fetch_optional(&mut *tx)
                 .await?;
@@ -189,8 +189,8 @@ impl Store {
             return Ok(None);
         }
         let users: i64 = sqlx::query_scalar(
-            "SELECT (SELECT COUNT(*) FROM jobs WHERE ground_motion_id = ?1 AND state IN ('queued', 'running'))
-                  + (SELECT COUNT(*) FROM bridge_responses WHERE ground_motion_id = ?1)",
+            "SELECT (SELECT COUNT(*) FROM jobs WHERE ground_motion_id = $1 AND state IN ('queued', 'running'))
+                  + (SELECT COUNT(*) FROM bridge_responses WHERE ground_motion_id = $1)",
         )
         .bind(id)
         .fetch_one(&mut *tx)
@@ -198,11 +198,11 @@ impl Store {
         if users > 0 {
             return Ok(Some(false));
         }
-        sqlx::query("UPDATE jobs SET ground_motion_id = NULL WHERE ground_motion_id = ?1")
+        sqlx::query("UPDATE jobs SET ground_motion_id = NULL WHERE ground_motion_id = $1")
             .bind(id)
             .execute(&mut *tx)
             .await?;
-        sqlx::query("DELETE FROM ground_motions WHERE id = ?1")
+        sqlx::query("DELETE FROM ground_motions WHERE id = $1")
             .bind(id)
             .execute(&mut *tx)
             .await?;
@@ -227,7 +227,7 @@ impl Store {
         }
         sqlx::query(
             "INSERT INTO bridge_responses (id, name, created_at, ground_motion_id, source, dt_s, steps, nodes, data, has_torsion, tenant)
-             VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11)",
+             VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11)",
         )
         .bind(&id)
         .bind(name)
@@ -238,7 +238,7 @@ impl Store {
         .bind(deck.steps as i64)
         .bind(deck.chainage_m.len() as i64)
         .bind(encode(&series))
-        .bind(deck.torsion.is_some())
+        .bind(i64::from(deck.torsion.is_some()))
         .bind(tenant)
         .execute(self.pool())
         .await?;
@@ -260,7 +260,7 @@ impl Store {
         id: &str,
     ) -> Result<Option<(BridgeResponseInfo, String)>, sqlx::Error> {
         let row = sqlx::query(
-            "SELECT id, name, created_at, ground_motion_id, dt_s, steps, nodes, has_torsion, source FROM bridge_responses WHERE id = ?1",
+            "SELECT id, name, created_at, ground_motion_id, dt_s, steps, nodes, has_torsion, source FROM bridge_responses WHERE id = $1",
         )
         .bind(id)
         .fetch_optional(self.pool())
@@ -273,7 +273,7 @@ impl Store {
         &self,
         id: &str,
     ) -> Result<Option<(String, DeckResponse)>, sqlx::Error> {
-        let row = sqlx::query("SELECT ground_motion_id, dt_s, steps, nodes, has_torsion, source, data FROM bridge_responses WHERE id = ?1")
+        let row = sqlx::query("SELECT ground_motion_id, dt_s, steps, nodes, has_torsion, source, data FROM bridge_responses WHERE id = $1")
             .bind(id)
             .fetch_optional(self.pool())
             .await?;
@@ -281,7 +281,7 @@ impl Store {
         let bad = |e: String| sqlx::Error::Decode(e.into());
         let (dt, steps, nodes): (f64, i64, i64) =
             (row.get("dt_s"), row.get("steps"), row.get("nodes"));
-        let torsion = row.get::<bool, _>("has_torsion");
+        let torsion = row.get::<i64, _>("has_torsion") != 0;
         let source: serde_json::Value =
             serde_json::from_str(row.get::<&str, _>("source")).map_err(|e| bad(e.to_string()))?;
         let chainage: Vec<f64> =
@@ -300,7 +300,7 @@ impl Store {
     }
 }
 
-fn gm_info(r: &sqlx::sqlite::SqliteRow) -> GroundMotionInfo {
+fn gm_info(r: &sqlx::any::AnyRow) -> GroundMotionInfo {
     let (dt_s, samples): (f64, i64) = (r.get("dt_s"), r.get("samples"));
     GroundMotionInfo {
         id: r.get("id"),
@@ -312,7 +312,7 @@ fn gm_info(r: &sqlx::sqlite::SqliteRow) -> GroundMotionInfo {
     }
 }
 
-fn br_info(r: &sqlx::sqlite::SqliteRow) -> BridgeResponseInfo {
+fn br_info(r: &sqlx::any::AnyRow) -> BridgeResponseInfo {
     BridgeResponseInfo {
         id: r.get("id"),
         name: r.get("name"),
@@ -321,7 +321,7 @@ fn br_info(r: &sqlx::sqlite::SqliteRow) -> BridgeResponseInfo {
         dt_s: r.get("dt_s"),
         steps: r.get("steps"),
         nodes: r.get("nodes"),
-        has_torsion: r.get("has_torsion"),
+        has_torsion: r.get::<i64, _>("has_torsion") != 0,
     }
 }
 

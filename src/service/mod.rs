@@ -1,4 +1,5 @@
-//! The networked service: an axum HTTP API over a durable job queue in SQLite, with
+//! The networked service: an axum HTTP API over a durable job queue in SQLite or
+//! PostgreSQL, with
 //! workers inside the process running the solver off the async threads.
 //!
 //! What it offers today (issue 4 is under way): uploads of ground motions and bridge
@@ -18,7 +19,6 @@ pub mod uploads;
 pub mod worker;
 
 use std::net::SocketAddr;
-use std::path::PathBuf;
 use std::sync::atomic::AtomicUsize;
 use std::sync::Arc;
 
@@ -26,7 +26,7 @@ use tokio::sync::{watch, Notify};
 
 use crate::example::example_field;
 use api::{router, ApiState};
-use store::Store;
+use store::{Database, Store};
 use worker::Shared;
 
 /// How the service runs.
@@ -34,8 +34,8 @@ use worker::Shared;
 pub struct Settings {
     /// Address to listen on.
     pub listen: SocketAddr,
-    /// Directory of the embedded database.
-    pub data_dir: PathBuf,
+    /// Where the data lives: the embedded SQLite database's directory, or a URL.
+    pub database: Database,
     /// Concurrent jobs.
     pub workers: usize,
     /// Most queued jobs before submissions get 503.
@@ -61,7 +61,7 @@ pub async fn run(settings: Settings) -> Result<(), String> {
             settings.listen
         ));
     }
-    let store = Store::open(&settings.data_dir).await?;
+    let store = Store::open(&settings.database).await?;
     let requeued = store.requeue_running().await.map_err(|e| e.to_string())?;
     if requeued > 0 {
         tracing::info!(
@@ -93,7 +93,7 @@ pub async fn run(settings: Settings) -> Result<(), String> {
     let address = listener.local_addr().map_err(|e| e.to_string())?;
     // The first line on stdout says where to connect (tests and scripts read it).
     println!("listening on http://{address}");
-    tracing::info!(%address, data_dir = %settings.data_dir.display(), "quakedrive serving");
+    tracing::info!(%address, database = %settings.database.describe(), "quakedrive serving");
     let app = router(ApiState {
         shared,
         queue_depth: settings.queue_depth,
@@ -124,13 +124,9 @@ fn cors_origins(origins: &[String]) -> Result<Vec<axum::http::HeaderValue>, Stri
         .collect()
 }
 
-/// Creates an API key for `tenant` in the database of `data_dir` and returns it.
-pub async fn create_key(
-    data_dir: &std::path::Path,
-    name: &str,
-    tenant: &str,
-) -> Result<String, String> {
-    let store = Store::open(data_dir).await?;
+/// Creates an API key for `tenant` in `database` and returns it.
+pub async fn create_key(database: &Database, name: &str, tenant: &str) -> Result<String, String> {
+    let store = Store::open(database).await?;
     store
         .create_key(name, tenant)
         .await

@@ -1,14 +1,16 @@
-//! The durable store: jobs and their results in an embedded SQLite database (WAL mode).
+//! The durable store: jobs, their results and the uploaded inputs, in an embedded SQLite
+//! database (WAL mode) or in PostgreSQL. One set of statements serves both (sqlx's `Any`
+//! driver, `$n` parameters, upserts with `ON CONFLICT`); where the engines differ (claiming
+//! a job) [`Backend`] picks the statement.
 //!
 //! Every state change is one statement guarded by the state it expects, so a late
 //! writer (a worker whose job was cancelled or re-queued meanwhile) changes nothing.
 
-use std::path::Path;
-use std::str::FromStr;
+use std::path::PathBuf;
 
 use serde::Serialize;
-use sqlx::sqlite::{SqliteConnectOptions, SqliteJournalMode, SqlitePoolOptions, SqliteSynchronous};
-use sqlx::{Row, SqlitePool};
+use sqlx::any::{AnyPoolOptions, AnyRow};
+use sqlx::{AnyPool, Row};
 
 /// Where a job is in its life.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -74,10 +76,14 @@ pub struct Job {
     pub error: Option<String>,
 }
 
-/// Now, as RFC 3339 text in UTC.
+/// Now, as RFC 3339 text in UTC with microseconds always written, so that the text
+/// order of stored times is their time order.
 pub fn now_rfc3339() -> String {
+    const FORMAT: &[time::format_description::BorrowedFormatItem<'static>] = time::macros::format_description!(
+        "[year]-[month]-[day]T[hour]:[minute]:[second].[subsecond digits:6]Z"
+    );
     time::OffsetDateTime::now_utc()
-        .format(&time::format_description::well_known::Rfc3339)
+        .format(FORMAT)
         .unwrap_or_default()
 }
 
@@ -90,13 +96,64 @@ pub enum InputTable {
     BridgeResponses,
 }
 
+/// Where the data lives.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Database {
+    /// `quakedrive.sqlite` in this directory (created when missing).
+    SqliteDir(PathBuf),
+    /// A `postgres://` (or `sqlite:`) connection URL.
+    Url(String),
+}
+
+impl Database {
+    /// From the `--database-url` setting when given, else the data directory.
+    pub fn from_settings(url: Option<String>, data_dir: PathBuf) -> Database {
+        match url {
+            Some(url) if !url.trim().is_empty() => Database::Url(url),
+            _ => Database::SqliteDir(data_dir),
+        }
+    }
+
+    /// For logs: the directory or the URL without its password.
+    pub fn describe(&self) -> String {
+        match self {
+            Database::SqliteDir(dir) => dir.join("quakedrive.sqlite").display().to_string(),
+            Database::Url(url) => redact(url),
+        }
+    }
+}
+
+/// `url` with the password replaced by `***`.
+fn redact(url: &str) -> String {
+    let Some((scheme, rest)) = url.split_once("://") else {
+        return url.to_owned();
+    };
+    match rest.split_once('@') {
+        Some((credentials, host)) if credentials.contains(':') => {
+            let user = credentials.split(':').next().unwrap_or_default();
+            format!("{scheme}://{user}:***@{host}")
+        }
+        _ => url.to_owned(),
+    }
+}
+
+/// The database engine behind a store.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Backend {
+    /// Embedded SQLite.
+    Sqlite,
+    /// PostgreSQL.
+    Postgres,
+}
+
 /// The store.
 #[derive(Debug, Clone)]
 pub struct Store {
-    pool: SqlitePool,
+    pool: AnyPool,
+    backend: Backend,
 }
 
-fn job_from_row(row: &sqlx::sqlite::SqliteRow) -> Job {
+fn job_from_row(row: &AnyRow) -> Job {
     Job {
         id: row.get("id"),
         state: JobState::parse(row.get::<String, _>("state").as_str()),
@@ -113,33 +170,69 @@ fn job_from_row(row: &sqlx::sqlite::SqliteRow) -> Job {
 }
 
 impl Store {
-    /// Opens (creating if needed) `quakedrive.sqlite` in `data_dir` and migrates it.
-    pub async fn open(data_dir: &Path) -> Result<Store, String> {
-        std::fs::create_dir_all(data_dir).map_err(|e| format!("{}: {e}", data_dir.display()))?;
-        let path = data_dir.join("quakedrive.sqlite");
-        let options = SqliteConnectOptions::from_str(&format!("sqlite://{}", path.display()))
-            .map_err(|e| e.to_string())?
-            .create_if_missing(true)
-            .journal_mode(SqliteJournalMode::Wal)
-            // WAL with NORMAL sync is durable across process crashes (the case that
-            // matters here); FULL would also survive power loss at a large write cost.
-            .synchronous(SqliteSynchronous::Normal)
-            .foreign_keys(true)
-            .busy_timeout(std::time::Duration::from_secs(5));
-        let pool = SqlitePoolOptions::new()
-            .max_connections(8)
-            .connect_with(options)
+    /// Opens the database (creating an embedded one when missing) and applies the
+    /// migrations of its engine.
+    pub async fn open(database: &Database) -> Result<Store, String> {
+        sqlx::any::install_default_drivers();
+        let url = match database {
+            Database::SqliteDir(dir) => {
+                std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+                format!(
+                    "sqlite://{}?mode=rwc",
+                    dir.join("quakedrive.sqlite").display()
+                )
+            }
+            Database::Url(url) => url.clone(),
+        };
+        let backend = if url.starts_with("postgres://") || url.starts_with("postgresql://") {
+            Backend::Postgres
+        } else if url.starts_with("sqlite:") {
+            Backend::Sqlite
+        } else {
+            return Err(format!(
+                "database URL `{}` is neither postgres:// nor sqlite:",
+                redact(&url)
+            ));
+        };
+        let pool = AnyPoolOptions::new()
+            .max_connections(if backend == Backend::Sqlite { 8 } else { 16 })
+            .acquire_timeout(std::time::Duration::from_secs(10))
+            .after_connect(move |conn, _| {
+                Box::pin(async move {
+                    if backend == Backend::Sqlite {
+                        // WAL with NORMAL sync is durable across process crashes (the
+                        // case that matters here); FULL would also survive power loss
+                        // at a large write cost.
+                        for pragma in [
+                            "PRAGMA journal_mode = WAL",
+                            "PRAGMA synchronous = NORMAL",
+                            "PRAGMA foreign_keys = ON",
+                            "PRAGMA busy_timeout = 5000",
+                        ] {
+                            sqlx::Executor::execute(&mut *conn, pragma).await?;
+                        }
+                    }
+                    Ok(())
+                })
+            })
+            .connect(&url)
             .await
-            .map_err(|e| format!("{}: {e}", path.display()))?;
-        sqlx::migrate!("migrations/sqlite")
-            .run(&pool)
-            .await
-            .map_err(|e| format!("{}: migration failed: {e}", path.display()))?;
-        Ok(Store { pool })
+            .map_err(|e| format!("{}: {e}", database.describe()))?;
+        let migrated = match backend {
+            Backend::Sqlite => sqlx::migrate!("migrations/sqlite").run(&pool).await,
+            Backend::Postgres => sqlx::migrate!("migrations/postgres").run(&pool).await,
+        };
+        migrated.map_err(|e| format!("{}: migration failed: {e}", database.describe()))?;
+        Ok(Store { pool, backend })
+    }
+
+    /// The database engine.
+    pub fn backend(&self) -> Backend {
+        self.backend
     }
 
     /// The connection pool (for the other tables' queries).
-    pub(crate) fn pool(&self) -> &SqlitePool {
+    pub(crate) fn pool(&self) -> &AnyPool {
         &self.pool
     }
 
@@ -192,7 +285,7 @@ impl Store {
         let id = uuid::Uuid::new_v4().to_string();
         let inserted = sqlx::query(
             "INSERT INTO jobs (id, state, request, idempotency_key, created_at, runs_total, ground_motion_id, bridge_response_id, tenant)
-             VALUES (?1, 'queued', ?2, ?3, ?4, ?5, ?6, ?7, ?8) ON CONFLICT (idempotency_key) DO NOTHING",
+             VALUES ($1, 'queued', $2, $3, $4, $5, $6, $7, $8) ON CONFLICT (idempotency_key) DO NOTHING",
         )
         .bind(&id)
         .bind(request)
@@ -218,7 +311,7 @@ impl Store {
     }
 
     async fn job_by_key(&self, key: &str) -> Result<Option<Job>, sqlx::Error> {
-        let row = sqlx::query("SELECT * FROM jobs WHERE idempotency_key = ?1")
+        let row = sqlx::query("SELECT * FROM jobs WHERE idempotency_key = $1")
             .bind(key)
             .fetch_optional(&self.pool)
             .await?;
@@ -227,7 +320,7 @@ impl Store {
 
     /// One job of `tenant`.
     pub async fn job_of(&self, id: &str, tenant: &str) -> Result<Option<Job>, sqlx::Error> {
-        let row = sqlx::query("SELECT * FROM jobs WHERE id = ?1 AND tenant = ?2")
+        let row = sqlx::query("SELECT * FROM jobs WHERE id = $1 AND tenant = $2")
             .bind(id)
             .bind(tenant)
             .fetch_optional(&self.pool)
@@ -239,8 +332,8 @@ impl Store {
     /// (`"bridge_responses"`).
     pub async fn owner(&self, table: InputTable, id: &str) -> Result<Option<String>, sqlx::Error> {
         let sql = match table {
-            InputTable::GroundMotions => "SELECT tenant FROM ground_motions WHERE id = ?1",
-            InputTable::BridgeResponses => "SELECT tenant FROM bridge_responses WHERE id = ?1",
+            InputTable::GroundMotions => "SELECT tenant FROM ground_motions WHERE id = $1",
+            InputTable::BridgeResponses => "SELECT tenant FROM bridge_responses WHERE id = $1",
         };
         sqlx::query_scalar(sql)
             .bind(id)
@@ -250,7 +343,7 @@ impl Store {
 
     /// One job.
     pub async fn job(&self, id: &str) -> Result<Option<Job>, sqlx::Error> {
-        let row = sqlx::query("SELECT * FROM jobs WHERE id = ?1")
+        let row = sqlx::query("SELECT * FROM jobs WHERE id = $1")
             .bind(id)
             .fetch_optional(&self.pool)
             .await?;
@@ -258,16 +351,26 @@ impl Store {
     }
 
     /// Claims the oldest queued job for a worker. SQLite serialises writers, so the
-    /// single `UPDATE ... RETURNING` cannot hand one job to two workers.
+    /// single `UPDATE ... RETURNING` cannot hand one job to two workers; PostgreSQL
+    /// locks the chosen row and lets concurrent claims skip it.
     pub async fn claim(&self) -> Result<Option<Job>, sqlx::Error> {
-        let row = sqlx::query(
-            "UPDATE jobs SET state = 'running', attempts = attempts + 1, started_at = ?1, runs_done = 0
-             WHERE id = (SELECT id FROM jobs WHERE state = 'queued' ORDER BY created_at, id LIMIT 1)
-             RETURNING *",
-        )
-        .bind(now_rfc3339())
-        .fetch_optional(&self.pool)
-        .await?;
+        let sql = match self.backend {
+            Backend::Sqlite => {
+                "UPDATE jobs SET state = 'running', attempts = attempts + 1, started_at = $1, runs_done = 0
+                 WHERE id = (SELECT id FROM jobs WHERE state = 'queued' ORDER BY created_at, id LIMIT 1)
+                 RETURNING *"
+            }
+            Backend::Postgres => {
+                "UPDATE jobs SET state = 'running', attempts = attempts + 1, started_at = $1, runs_done = 0
+                 WHERE id = (SELECT id FROM jobs WHERE state = 'queued' ORDER BY created_at, id LIMIT 1
+                             FOR UPDATE SKIP LOCKED)
+                 RETURNING *"
+            }
+        };
+        let row = sqlx::query(sql)
+            .bind(now_rfc3339())
+            .fetch_optional(&self.pool)
+            .await?;
         Ok(row.as_ref().map(job_from_row))
     }
 
@@ -283,7 +386,8 @@ impl Store {
     ) -> Result<(), sqlx::Error> {
         let mut tx = self.pool.begin().await?;
         sqlx::query(
-            "INSERT OR REPLACE INTO run_results (job_id, run_index, summary) VALUES (?1, ?2, ?3)",
+            "INSERT INTO run_results (job_id, run_index, summary) VALUES ($1, $2, $3)
+             ON CONFLICT (job_id, run_index) DO UPDATE SET summary = excluded.summary",
         )
         .bind(job_id)
         .bind(run_index as i64)
@@ -295,7 +399,9 @@ impl Store {
             let mut series: Vec<&[f64]> = vec![&h.t_s];
             series.extend(h.channels.iter().map(|(_, v)| v.as_slice()));
             sqlx::query(
-                "INSERT OR REPLACE INTO run_histories (job_id, run_index, channels, samples, data) VALUES (?1, ?2, ?3, ?4, ?5)",
+                "INSERT INTO run_histories (job_id, run_index, channels, samples, data) VALUES ($1, $2, $3, $4, $5)
+                 ON CONFLICT (job_id, run_index) DO UPDATE
+                 SET channels = excluded.channels, samples = excluded.samples, data = excluded.data",
             )
             .bind(job_id)
             .bind(run_index as i64)
@@ -305,7 +411,7 @@ impl Store {
             .execute(&mut *tx)
             .await?;
         }
-        sqlx::query("UPDATE jobs SET runs_done = ?2 WHERE id = ?1 AND state = 'running'")
+        sqlx::query("UPDATE jobs SET runs_done = $2 WHERE id = $1 AND state = 'running'")
             .bind(job_id)
             .bind(runs_done as i64)
             .execute(&mut *tx)
@@ -319,7 +425,7 @@ impl Store {
         job_id: &str,
         run_index: i64,
     ) -> Result<Option<(Vec<String>, Vec<Vec<f64>>)>, sqlx::Error> {
-        let row = sqlx::query("SELECT channels, samples, data FROM run_histories WHERE job_id = ?1 AND run_index = ?2")
+        let row = sqlx::query("SELECT channels, samples, data FROM run_histories WHERE job_id = $1 AND run_index = $2")
             .bind(job_id)
             .bind(run_index)
             .fetch_optional(&self.pool)
@@ -347,7 +453,7 @@ impl Store {
             JobState::Cancelled => "cancelled",
             JobState::Queued | JobState::Running => "queued",
         };
-        let done = sqlx::query("UPDATE jobs SET state = ?2, finished_at = ?3, error = ?4 WHERE id = ?1 AND state = 'running'")
+        let done = sqlx::query("UPDATE jobs SET state = $2, finished_at = $3, error = $4 WHERE id = $1 AND state = 'running'")
             .bind(id)
             .bind(state)
             .bind(now_rfc3339())
@@ -363,8 +469,8 @@ impl Store {
         sqlx::query(
             "UPDATE jobs SET cancel_requested = 1,
                  state = CASE WHEN state = 'queued' THEN 'cancelled' ELSE state END,
-                 finished_at = CASE WHEN state = 'queued' THEN ?2 ELSE finished_at END
-             WHERE id = ?1",
+                 finished_at = CASE WHEN state = 'queued' THEN $2 ELSE finished_at END
+             WHERE id = $1",
         )
         .bind(id)
         .bind(now_rfc3339())
@@ -376,7 +482,7 @@ impl Store {
     /// Whether the client asked to cancel `id`.
     pub async fn cancel_requested(&self, id: &str) -> Result<bool, sqlx::Error> {
         let flag: Option<i64> =
-            sqlx::query_scalar("SELECT cancel_requested FROM jobs WHERE id = ?1")
+            sqlx::query_scalar("SELECT cancel_requested FROM jobs WHERE id = $1")
                 .bind(id)
                 .fetch_optional(&self.pool)
                 .await?;
@@ -385,7 +491,7 @@ impl Store {
 
     /// The stored run summaries of a job, in run order (JSON texts).
     pub async fn runs(&self, id: &str) -> Result<Vec<String>, sqlx::Error> {
-        sqlx::query_scalar("SELECT summary FROM run_results WHERE job_id = ?1 ORDER BY run_index")
+        sqlx::query_scalar("SELECT summary FROM run_results WHERE job_id = $1 ORDER BY run_index")
             .bind(id)
             .fetch_all(&self.pool)
             .await
@@ -406,5 +512,7 @@ mod tests {
         assert!(
             time::OffsetDateTime::parse(&t, &time::format_description::well_known::Rfc3339).is_ok()
         );
+        // Fixed width: text order is time order.
+        assert_eq!(t.len(), "2026-12-12T13:48:46.123456Z".len(), "{t}");
     }
 }
