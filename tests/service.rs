@@ -60,6 +60,19 @@ impl Server {
         let _ = self.child.kill();
         let _ = self.child.wait();
     }
+
+    /// SIGTERM, then waits for the process to exit; returns how long that took and
+    /// whether it exited cleanly.
+    fn terminate(mut self) -> (Duration, bool) {
+        let asked = Instant::now();
+        let sent = Command::new("kill")
+            .args(["-TERM", &self.child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(sent.success());
+        let status = self.child.wait().unwrap();
+        (asked.elapsed(), status.success())
+    }
 }
 
 impl Drop for Server {
@@ -1013,6 +1026,110 @@ fn browsers_may_call_from_configured_origins_and_requests_carry_ids(backend: Bac
     assert_eq!(r.headers()["x-request-id"], "abc-123");
 }
 
+/// A job of `runs` bus runs at rest on the example: about 15 ms each in release.
+fn long_job(runs: usize) -> Value {
+    let runs: Vec<Value> = (0..runs)
+        .map(|_| json!({"vehicle": "bus", "speed_m_s": 0.0}))
+        .collect();
+    json!({"field": "example", "vehicles": runs})
+}
+
+fn sigterm_lets_running_jobs_finish_within_the_grace_period(backend: Backend) {
+    let Some(db) = Db::new(backend) else { return };
+    let s = Server::start(&db, &["--workers", "1", "--shutdown-grace-s", "60"]);
+    let c = client();
+    let (_, running) = submit(&c, &s, &long_job(150));
+    let (_, waiting) = submit(&c, &s, &long_job(150));
+    let (running, waiting) = (
+        running["id"].as_str().unwrap(),
+        waiting["id"].as_str().unwrap(),
+    );
+    wait_for(&c, &s, running, "running", Duration::from_secs(10));
+    let (took, clean) = s.terminate();
+    assert!(clean, "a clean exit after SIGTERM");
+    let s = Server::start(&db, &["--workers", "1"]);
+    let first = get_json(&c, &s, format!("/v1/simulations/{running}"));
+    assert_eq!(
+        first["state"], "succeeded",
+        "finished before exit ({took:?}): {first}"
+    );
+    assert_eq!(first["attempts"], 1);
+    assert_eq!(first["runs_done"], 150);
+    // The second was not started during the shutdown: it runs now.
+    let second = get_json(&c, &s, format!("/v1/simulations/{waiting}"));
+    assert!(
+        matches!(second["state"].as_str(), Some("queued" | "running")),
+        "{second}"
+    );
+    wait_for(&c, &s, waiting, "succeeded", Duration::from_secs(60));
+}
+
+fn sigterm_requeues_jobs_still_running_after_the_grace_period(backend: Backend) {
+    let Some(db) = Db::new(backend) else { return };
+    let s = Server::start(&db, &["--workers", "1", "--shutdown-grace-s", "0"]);
+    let c = client();
+    let (_, job) = submit(&c, &s, &long_job(400));
+    let id = job["id"].as_str().unwrap();
+    wait_for(&c, &s, id, "running", Duration::from_secs(10));
+    let (took, clean) = s.terminate();
+    assert!(clean);
+    assert!(
+        took < Duration::from_secs(3),
+        "interrupted at once, took {took:?}"
+    );
+    let s = Server::start(&db, &["--workers", "1"]);
+    let done = wait_for(&c, &s, id, "succeeded", Duration::from_secs(60));
+    assert_eq!(done["attempts"], 2, "run again after the restart: {done}");
+    let result = get_json(&c, &s, format!("/v1/simulations/{id}/result"));
+    assert_eq!(result["runs"].as_array().unwrap().len(), 400);
+}
+
+fn bursts_beyond_the_concurrency_limits_get_503(backend: Backend) {
+    use std::io::Write;
+    let Some(db) = Db::new(backend) else { return };
+    let s = Server::start(&db, &["--max-uploads", "1"]);
+    let c = client();
+    // An upload whose body arrives slowly holds the only upload slot...
+    let address = s.base.strip_prefix("http://").unwrap().to_owned();
+    let mut slow = std::net::TcpStream::connect(&address).unwrap();
+    write!(
+        slow,
+        "POST /v1/ground-motions?units=g&dt_s=0.01 HTTP/1.1\r\nhost: {address}\r\ncontent-length: 1000000\r\n\r\n0.1\n0.2\n"
+    )
+    .unwrap();
+    slow.flush().unwrap();
+    std::thread::sleep(Duration::from_millis(300));
+    // ...so a second one is refused at once, with a problem document and Retry-After.
+    let r = c
+        .post(s.url("/v1/ground-motions?units=g&dt_s=0.01"))
+        .body("0.1\n0.2\n0.3\n")
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 503);
+    assert_eq!(r.headers()["retry-after"], "1");
+    let problem: Value = r.json().unwrap();
+    assert!(
+        problem["detail"]
+            .as_str()
+            .unwrap()
+            .contains("uploads at once"),
+        "{problem}"
+    );
+    // Other requests are not affected, and the slot frees when the slow upload goes.
+    assert_eq!(
+        c.get(s.url("/healthz")).send().unwrap().status().as_u16(),
+        200
+    );
+    drop(slow);
+    std::thread::sleep(Duration::from_millis(300));
+    let r = c
+        .post(s.url("/v1/ground-motions?units=g&dt_s=0.01"))
+        .body("0.1\n0.2\n0.3\n")
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 201, "{}", r.text().unwrap());
+}
+
 on_both_backends!(
     a_simulation_goes_from_submission_to_result,
     bad_requests_get_problem_documents,
@@ -1026,4 +1143,7 @@ on_both_backends!(
     json_requests_stay_small,
     time_histories_come_back_as_json_columns_or_csv,
     browsers_may_call_from_configured_origins_and_requests_carry_ids,
+    sigterm_lets_running_jobs_finish_within_the_grace_period,
+    sigterm_requeues_jobs_still_running_after_the_grace_period,
+    bursts_beyond_the_concurrency_limits_get_503,
 );

@@ -135,6 +135,16 @@ enum Command {
         /// Longest time to produce a response [s] (408 beyond).
         #[arg(long, env = "QUAKEDRIVE_REQUEST_TIMEOUT_S", default_value_t = 60)]
         request_timeout_s: u64,
+        /// Requests handled at once; beyond, 503 with Retry-After.
+        #[arg(long, env = "QUAKEDRIVE_MAX_REQUESTS", default_value_t = 512)]
+        max_requests: usize,
+        /// Uploads parsed at once; beyond, 503 with Retry-After.
+        #[arg(long, env = "QUAKEDRIVE_MAX_UPLOADS", default_value_t = 4)]
+        max_uploads: usize,
+        /// On SIGTERM or Ctrl-C, seconds running jobs may take to finish before they are
+        /// interrupted and queued again for the next start.
+        #[arg(long, env = "QUAKEDRIVE_SHUTDOWN_GRACE_S", default_value_t = 30)]
+        shutdown_grace_s: u64,
         /// Log as JSON lines (for log collectors) instead of text.
         #[arg(long, env = "QUAKEDRIVE_LOG_JSON")]
         log_json: bool,
@@ -424,6 +434,9 @@ fn run(cli: Cli) -> Result<(), String> {
             allow_anonymous,
             cors_origins,
             request_timeout_s,
+            max_requests,
+            max_uploads,
+            shutdown_grace_s,
             log_json,
         } => {
             let filter = tracing_subscriber::EnvFilter::try_from_default_env()
@@ -447,6 +460,9 @@ fn run(cli: Cli) -> Result<(), String> {
                 allow_anonymous,
                 cors_origins,
                 request_timeout_s,
+                max_requests,
+                max_uploads,
+                shutdown_grace_s,
             };
             let runtime = tokio::runtime::Runtime::new().map_err(|e| e.to_string())?;
             runtime.block_on(crate::service::run(settings))

@@ -36,6 +36,42 @@ pub struct ApiState {
     pub cors_origins: Vec<axum::http::HeaderValue>,
     /// Longest time to produce a response (event streams are not cut once started).
     pub request_timeout: std::time::Duration,
+    /// Requests handled at once; more are answered 503 at once.
+    pub max_requests: usize,
+    /// Uploads parsed at once (each may hold its body and the parsed arrays in memory).
+    pub max_uploads: usize,
+}
+
+/// Sheds what a concurrency limit refuses: 503 with `Retry-After` and a problem
+/// document, so a burst never queues without bound inside the server.
+fn shed_beyond(
+    limit: usize,
+    what: &'static str,
+) -> impl tower::Layer<
+    axum::routing::Route,
+    Service: tower::Service<
+        axum::extract::Request,
+        Response = Response,
+        Error = std::convert::Infallible,
+        Future: Send + 'static,
+    > + Clone
+                 + Send
+                 + Sync
+                 + 'static,
+> + Clone
+       + Send
+       + Sync
+       + 'static {
+    tower::ServiceBuilder::new()
+        .layer(axum::error_handling::HandleErrorLayer::new(
+            move |_: tower::BoxError| async move {
+                ApiError::Overloaded(format!(
+                    "more than {limit} {what} at once; retry in a second"
+                ))
+            },
+        ))
+        .load_shed()
+        .concurrency_limit(limit.max(1))
 }
 
 /// The routes of the service.
@@ -75,12 +111,14 @@ pub fn router(state: ApiState) -> Router {
                 )
                 .layer(axum::extract::DefaultBodyLimit::max(
                     state.upload_limit_bytes,
-                )),
+                ))
+                .layer(shed_beyond(state.max_uploads, "uploads")),
         )
         .layer(axum::middleware::from_fn_with_state(
             state.clone(),
             count_requests,
         ))
+        .layer(shed_beyond(state.max_requests, "requests"))
         .layer(tower_http::timeout::TimeoutLayer::with_status_code(
             StatusCode::REQUEST_TIMEOUT,
             state.request_timeout,

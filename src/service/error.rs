@@ -26,6 +26,9 @@ pub enum ApiError {
     /// 503: the queue is full; retry after the given seconds.
     #[error("the job queue is full ({0} jobs waiting); retry later")]
     QueueFull(u64),
+    /// 503: too many requests at once; retry in a second.
+    #[error("{0}")]
+    Overloaded(String),
     /// 500: something on our side; the cause is logged, not echoed.
     #[error("internal error")]
     Internal(String),
@@ -55,6 +58,7 @@ impl IntoResponse for ApiError {
             ApiError::Conflict(_) => (StatusCode::CONFLICT, "Conflict"),
             ApiError::TooLarge(_) => (StatusCode::PAYLOAD_TOO_LARGE, "Payload too large"),
             ApiError::QueueFull(_) => (StatusCode::SERVICE_UNAVAILABLE, "Queue full"),
+            ApiError::Overloaded(_) => (StatusCode::SERVICE_UNAVAILABLE, "Overloaded"),
             ApiError::Internal(e) => {
                 tracing::error!(error = %e, "internal error");
                 (StatusCode::INTERNAL_SERVER_ERROR, "Internal error")
@@ -78,10 +82,16 @@ impl IntoResponse for ApiError {
                 header::HeaderValue::from_static("Bearer"),
             );
         }
-        if matches!(self, ApiError::QueueFull(_)) {
-            response
-                .headers_mut()
-                .insert(header::RETRY_AFTER, header::HeaderValue::from_static("5"));
+        let retry_after = match self {
+            ApiError::QueueFull(_) => Some("5"),
+            ApiError::Overloaded(_) => Some("1"),
+            _ => None,
+        };
+        if let Some(seconds) = retry_after {
+            response.headers_mut().insert(
+                header::RETRY_AFTER,
+                header::HeaderValue::from_static(seconds),
+            );
         }
         response
     }

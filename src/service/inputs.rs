@@ -7,40 +7,10 @@ use std::sync::{Arc, Mutex};
 use serde::Serialize;
 use sqlx::Row;
 
+use super::arrays::{decode, encode};
 use super::store::{now_rfc3339, Store};
 use crate::input::assemble::AbsoluteDeck;
 use crate::sim::{DeckResponse, ExcitationField, GroundMotion};
-
-/// Little-endian f64 bytes of `values`, one series after another.
-pub fn encode(series: &[&[f64]]) -> Vec<u8> {
-    let mut out = Vec::with_capacity(series.iter().map(|s| s.len() * 8).sum());
-    for s in series {
-        for v in *s {
-            out.extend_from_slice(&v.to_le_bytes());
-        }
-    }
-    out
-}
-
-/// The inverse of [`encode`] for `count` series of `len` values.
-pub fn decode(bytes: &[u8], count: usize, len: usize) -> Result<Vec<Vec<f64>>, String> {
-    if bytes.len() != count * len * 8 {
-        return Err(format!(
-            "stored array has {} bytes, expected {}",
-            bytes.len(),
-            count * len * 8
-        ));
-    }
-    Ok(bytes
-        .chunks_exact(len * 8)
-        .map(|chunk| {
-            chunk
-                .chunks_exact(8)
-                .map(|b| f64::from_le_bytes(b.try_into().unwrap_or([0; 8])))
-                .collect()
-        })
-        .collect())
-}
 
 /// A stored ground motion as listed.
 #[derive(Debug, Clone, Serialize)]

@@ -9,6 +9,7 @@
 //! running by a crash run again on the next start.
 
 pub mod api;
+pub mod arrays;
 pub mod auth;
 pub mod error;
 pub mod inputs;
@@ -49,10 +50,18 @@ pub struct Settings {
     pub cors_origins: Vec<String>,
     /// Longest time to produce a response [s].
     pub request_timeout_s: u64,
+    /// Requests handled at once before answering 503.
+    pub max_requests: usize,
+    /// Uploads parsed at once before answering 503.
+    pub max_uploads: usize,
+    /// On SIGTERM or Ctrl-C, how long running jobs may take to finish before they are
+    /// interrupted and queued again [s].
+    pub shutdown_grace_s: u64,
 }
 
-/// Runs the service until Ctrl-C or SIGTERM: stops taking requests, lets running jobs
-/// notice and re-queues them, then returns.
+/// Runs the service until Ctrl-C or SIGTERM, then shuts down gracefully: stops taking
+/// requests and claiming jobs, gives running jobs the grace period to finish, interrupts
+/// and re-queues those still running after it, and returns.
 pub async fn run(settings: Settings) -> Result<(), String> {
     if settings.allow_anonymous && !settings.listen.ip().is_loopback() {
         return Err(format!(
@@ -83,9 +92,18 @@ pub async fn run(settings: Settings) -> Result<(), String> {
         changes: tokio::sync::broadcast::channel(1024).0,
         metrics: metrics::Metrics::default(),
     });
-    let (stop_tx, stop_rx) = watch::channel(false);
+    // Two stages of shutdown: `draining` stops the claiming of jobs, `interrupt` stops
+    // the running ones (which are then queued again).
+    let (draining_tx, draining) = watch::channel(false);
+    let (interrupt_tx, interrupt) = watch::channel(false);
     let workers: Vec<_> = (0..settings.workers.max(1))
-        .map(|_| tokio::spawn(worker::worker(shared.clone(), stop_rx.clone())))
+        .map(|_| {
+            tokio::spawn(worker::worker(
+                shared.clone(),
+                draining.clone(),
+                interrupt.clone(),
+            ))
+        })
         .collect();
     let listener = tokio::net::TcpListener::bind(settings.listen)
         .await
@@ -101,15 +119,32 @@ pub async fn run(settings: Settings) -> Result<(), String> {
         anonymous: settings.allow_anonymous,
         cors_origins: cors_origins(&settings.cors_origins)?,
         request_timeout: std::time::Duration::from_secs(settings.request_timeout_s.max(1)),
+        max_requests: settings.max_requests,
+        max_uploads: settings.max_uploads,
     });
-    axum::serve(listener, app)
-        .with_graceful_shutdown(shutdown_signal())
-        .await
-        .map_err(|e| e.to_string())?;
-    let _ = stop_tx.send(true);
-    for w in workers {
-        let _ = w.await;
+    let mut server_draining = draining.clone();
+    let server = tokio::spawn(async move {
+        axum::serve(listener, app)
+            .with_graceful_shutdown(async move {
+                let _ = server_draining.wait_for(|d| *d).await;
+            })
+            .await
+    });
+    shutdown_signal().await;
+    let grace = std::time::Duration::from_secs(settings.shutdown_grace_s);
+    tracing::info!(
+        grace_s = settings.shutdown_grace_s,
+        "shutting down: no new requests or jobs; running jobs may finish within the grace period"
+    );
+    let _ = draining_tx.send(true);
+    let mut all_workers = std::pin::pin!(futures_util::future::join_all(workers));
+    if tokio::time::timeout(grace, &mut all_workers).await.is_err() {
+        tracing::info!("grace period over: running jobs are interrupted and queued again");
+        let _ = interrupt_tx.send(true);
+        all_workers.await;
     }
+    // Open connections (event streams of jobs that will not end now) are not waited for.
+    let _ = tokio::time::timeout(std::time::Duration::from_secs(1), server).await;
     tracing::info!("stopped");
     Ok(())
 }

@@ -407,7 +407,7 @@ impl Store {
             .bind(run_index as i64)
             .bind(serde_json::to_string(&names).unwrap_or_default())
             .bind(h.t_s.len() as i64)
-            .bind(super::inputs::encode(&series))
+            .bind(super::arrays::encode(&series))
             .execute(&mut *tx)
             .await?;
         }
@@ -435,7 +435,7 @@ impl Store {
             .map_err(|e| sqlx::Error::Decode(e.into()))?;
         let samples: i64 = row.get("samples");
         let data: Vec<u8> = row.get("data");
-        let columns = super::inputs::decode(&data, names.len() + 1, samples as usize)
+        let columns = super::arrays::decode(&data, names.len() + 1, samples as usize)
             .map_err(|e| sqlx::Error::Decode(e.into()))?;
         Ok(Some((names, columns)))
     }

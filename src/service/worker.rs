@@ -105,21 +105,26 @@ impl std::fmt::Display for FieldError {
     }
 }
 
-/// Runs one worker until `shutdown` turns true.
-pub async fn worker(shared: Arc<Shared>, mut shutdown: watch::Receiver<bool>) {
+/// Runs one worker until `draining` turns true (after finishing its job, unless
+/// `interrupt` turns true first: then the job goes back to the queue).
+pub async fn worker(
+    shared: Arc<Shared>,
+    mut draining: watch::Receiver<bool>,
+    interrupt: watch::Receiver<bool>,
+) {
     shared.alive.fetch_add(1, Ordering::SeqCst);
     loop {
-        if *shutdown.borrow() {
+        if *draining.borrow() {
             break;
         }
         match shared.store.claim().await {
-            Ok(Some(job)) => run_job(&shared, job, shutdown.clone()).await,
+            Ok(Some(job)) => run_job(&shared, job, interrupt.clone()).await,
             Ok(None) => {
                 // Woken by a submission, or a slow poll in case a wake was missed.
                 tokio::select! {
                     _ = shared.wake.notified() => {}
                     _ = tokio::time::sleep(Duration::from_secs(1)) => {}
-                    _ = shutdown.changed() => {}
+                    _ = draining.changed() => {}
                 }
             }
             Err(e) => {
