@@ -292,7 +292,7 @@ fn bad_requests_get_problem_documents(backend: Backend) {
         ),
         (
             json!({"field": "example", "vehicles": [{"vehicle": "tram", "speed_m_s": 5.0}]}),
-            "`tram` is not car, bus or truck",
+            "vehicles[0].vehicle: `tram` is neither a preset (car, bus, truck) nor one of your vehicles",
         ),
         (
             json!({"field": "example", "vehicles": [{"vehicle": "car", "sped_m_s": 5.0}]}),
@@ -721,7 +721,7 @@ fn api_keys_separate_tenants(backend: Backend) {
         .send()
         .unwrap();
     assert_eq!(r.status().as_u16(), 401);
-    // Health and the presets need no key.
+    // Health needs no key; the vehicles (presets and the tenant's own) do.
     assert_eq!(
         c.get(s.url("/healthz")).send().unwrap().status().as_u16(),
         200
@@ -732,7 +732,7 @@ fn api_keys_separate_tenants(backend: Backend) {
             .unwrap()
             .status()
             .as_u16(),
-        200
+        401
     );
 
     let r = c
@@ -1130,6 +1130,243 @@ fn bursts_beyond_the_concurrency_limits_get_503(backend: Backend) {
     assert_eq!(r.status().as_u16(), 201, "{}", r.text().unwrap());
 }
 
+fn bridges_hold_node_tables_that_deck_responses_reuse(backend: Backend) {
+    let Some(db) = Db::new(backend) else { return };
+    let files = tempfile::tempdir().unwrap();
+    write_inputs(files.path());
+    let s = Server::start(&db, &[]);
+    let c = client();
+    let table = std::fs::read_to_string(files.path().join("nodes.csv")).unwrap();
+    let r = c
+        .post(s.url("/v1/bridges?name=five%20spans"))
+        .body(table)
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 201);
+    let location = r.headers()["location"].to_str().unwrap().to_owned();
+    let bridge: Value = r.json().unwrap();
+    let bridge_id = bridge["bridge"]["id"].as_str().unwrap().to_owned();
+    assert_eq!(location, format!("/v1/bridges/{bridge_id}"));
+    assert_eq!(bridge["bridge"]["nodes"], 5);
+    assert_eq!(bridge["bridge"]["length_m"], 100.0);
+    assert_eq!(bridge["deck_nodes"][2]["chainage_m"], 50.0);
+    let got = get_json(&c, &s, &location);
+    assert_eq!(got["deck_nodes"], bridge["deck_nodes"]);
+    assert_eq!(get_json(&c, &s, "/v1/bridges").as_array().unwrap().len(), 1);
+    // A broken table: the problem names the line.
+    let r = c
+        .post(s.url("/v1/bridges"))
+        .body("node,x_m\n1,0\n2,abc\n")
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 400);
+    let problem: Value = r.json().unwrap();
+    assert!(
+        problem["detail"].as_str().unwrap().contains("line 3"),
+        "{problem}"
+    );
+
+    let record = std::fs::read(files.path().join("record.txt")).unwrap();
+    let gm: Value = c
+        .post(s.url("/v1/ground-motions?units=gal"))
+        .body(record)
+        .send()
+        .unwrap()
+        .json()
+        .unwrap();
+    let gm_id = gm["ground_motion"]["id"].as_str().unwrap();
+    // The deck response names the bridge instead of carrying a node table.
+    let form = || {
+        reqwest::blocking::multipart::Form::new()
+            .file("file", files.path().join("deck.csv"))
+            .unwrap()
+    };
+    let r = c
+        .post(s.url(&format!(
+            "/v1/bridge-responses?ground_motion={gm_id}&bridge={bridge_id}"
+        )))
+        .multipart(form())
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 201, "{}", r.text().unwrap());
+    let br: Value = r.json().unwrap();
+    assert_eq!(br["bridge_response"]["bridge_id"], bridge_id.as_str());
+    assert_eq!(br["bridge_response"]["nodes"], 5);
+    // Both a bridge and a nodes part: which one is meant is unclear.
+    let both = form()
+        .file("nodes", files.path().join("nodes.csv"))
+        .unwrap();
+    let r = c
+        .post(s.url(&format!(
+            "/v1/bridge-responses?ground_motion={gm_id}&bridge={bridge_id}"
+        )))
+        .multipart(both)
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 400);
+    let r = c
+        .post(s.url(&format!(
+            "/v1/bridge-responses?ground_motion={gm_id}&bridge=nope"
+        )))
+        .multipart(form())
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 400);
+    assert!(r.text().unwrap().contains("no bridge nope"));
+}
+
+fn custom_vehicles_are_stored_and_run_like_their_parameters(backend: Backend) {
+    let Some(db) = Db::new(backend) else { return };
+    let s = Server::start(&db, &[]);
+    let c = client();
+    let new = json!({"name": "heavy-bus", "base": "bus", "params": {"body_mass_kg": 15000.0}});
+    let r = c.post(s.url("/v1/vehicles")).json(&new).send().unwrap();
+    assert_eq!(r.status().as_u16(), 201, "{}", r.text().unwrap());
+    let stored: Value = r.json().unwrap();
+    let id = stored["id"].as_str().unwrap().to_owned();
+    let mut expected = VehicleParams::preset(Preset::Bus);
+    expected.name = "heavy-bus".into();
+    expected.body_mass_kg = 15000.0;
+    assert_eq!(stored["params"], serde_json::to_value(&expected).unwrap());
+    let all = get_json(&c, &s, "/v1/vehicles");
+    let names: Vec<&str> = all
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, ["car", "bus", "truck", "heavy-bus"]);
+    assert_eq!(
+        get_json(&c, &s, format!("/v1/vehicles/{id}"))["name"],
+        "heavy-bus"
+    );
+    assert_eq!(get_json(&c, &s, "/v1/vehicles/truck")["preset"], true);
+    // The same name twice, a preset's name, a parameter out of range, an unknown field.
+    let r = c.post(s.url("/v1/vehicles")).json(&new).send().unwrap();
+    assert_eq!(r.status().as_u16(), 409);
+    for (bad, says) in [
+        (
+            json!({"name": "car", "base": "bus", "params": {}}),
+            "preset",
+        ),
+        (
+            json!({"name": "x", "base": "bus", "params": {"body_mass_kg": -1.0}}),
+            "body_mass_kg",
+        ),
+        (
+            json!({"name": "x", "base": "bus", "params": {"wings": 2}}),
+            "wings",
+        ),
+        (
+            json!({"name": "x", "params": {"body_mass_kg": 1000.0}}),
+            "missing field",
+        ),
+        (
+            json!({"name": "x", "base": "plane", "params": {}}),
+            "no vehicle `plane`",
+        ),
+    ] {
+        let r = c.post(s.url("/v1/vehicles")).json(&bad).send().unwrap();
+        assert_eq!(r.status().as_u16(), 400, "{bad}");
+        let problem: Value = r.json().unwrap();
+        assert!(
+            problem["detail"].as_str().unwrap().contains(says),
+            "{bad}: {problem}"
+        );
+    }
+    // A job naming it runs its parameters: the same result as giving them in full.
+    let by_name =
+        json!({"field": "example", "vehicles": [{"vehicle": "heavy-bus", "speed_m_s": 15.0}]});
+    let in_full =
+        json!({"field": "example", "vehicles": [{"vehicle": expected, "speed_m_s": 15.0}]});
+    let (_, a) = submit(&c, &s, &by_name);
+    let (_, b) = submit(&c, &s, &in_full);
+    let (a, b) = (a["id"].as_str().unwrap(), b["id"].as_str().unwrap());
+    wait_for(&c, &s, a, "succeeded", Duration::from_secs(20));
+    wait_for(&c, &s, b, "succeeded", Duration::from_secs(20));
+    let ra = get_json(&c, &s, format!("/v1/simulations/{a}/result"));
+    let rb = get_json(&c, &s, format!("/v1/simulations/{b}/result"));
+    assert_eq!(ra["runs"], rb["runs"]);
+    let (code, problem) = submit(
+        &c,
+        &s,
+        &json!({"field": "example", "vehicles": [{"vehicle": "plane", "speed_m_s": 1.0}]}),
+    );
+    assert_eq!(code, 400);
+    assert!(
+        problem["detail"]
+            .as_str()
+            .unwrap()
+            .starts_with("vehicles[0].vehicle"),
+        "{problem}"
+    );
+    // Deleting it leaves the jobs alone.
+    assert_eq!(
+        c.delete(s.url(&format!("/v1/vehicles/{id}")))
+            .send()
+            .unwrap()
+            .status()
+            .as_u16(),
+        204
+    );
+    assert_eq!(
+        c.delete(s.url(&format!("/v1/vehicles/{id}")))
+            .send()
+            .unwrap()
+            .status()
+            .as_u16(),
+        404
+    );
+    assert_eq!(
+        c.delete(s.url("/v1/vehicles/bus"))
+            .send()
+            .unwrap()
+            .status()
+            .as_u16(),
+        400
+    );
+    assert_eq!(
+        get_json(&c, &s, format!("/v1/simulations/{a}/result"))["runs"],
+        ra["runs"]
+    );
+}
+
+/// The document and its UI come from the server itself: no script from elsewhere.
+#[test]
+fn the_api_documents_itself_offline() {
+    let db = Db::new(Backend::Sqlite).unwrap();
+    let s = Server::start(&db, &[]);
+    let c = client();
+    let served: Value = get_json(&c, &s, "/openapi.json");
+    let committed: Value = serde_json::from_str(include_str!("../openapi/openapi.json")).unwrap();
+    assert_eq!(served, committed);
+    let page = c.get(s.url("/docs/")).send().unwrap();
+    assert_eq!(page.status().as_u16(), 200);
+    let html = page.text().unwrap();
+    assert!(html.contains("swagger-ui"), "{html}");
+    for tag in html
+        .split("<script")
+        .skip(1)
+        .chain(html.split("<link").skip(1))
+    {
+        let head = tag.split('>').next().unwrap_or_default();
+        assert!(
+            !head.contains("http://") && !head.contains("https://"),
+            "external: {head}"
+        );
+    }
+    let script = c.get(s.url("/docs/swagger-ui-bundle.js")).send().unwrap();
+    assert_eq!(script.status().as_u16(), 200);
+    assert!(script.bytes().unwrap().len() > 100_000);
+    let init = c
+        .get(s.url("/docs/swagger-initializer.js"))
+        .send()
+        .unwrap()
+        .text()
+        .unwrap();
+    assert!(init.contains("/openapi.json"), "{init}");
+}
+
 on_both_backends!(
     a_simulation_goes_from_submission_to_result,
     bad_requests_get_problem_documents,
@@ -1146,4 +1383,6 @@ on_both_backends!(
     sigterm_lets_running_jobs_finish_within_the_grace_period,
     sigterm_requeues_jobs_still_running_after_the_grace_period,
     bursts_beyond_the_concurrency_limits_get_503,
+    bridges_hold_node_tables_that_deck_responses_reuse,
+    custom_vehicles_are_stored_and_run_like_their_parameters,
 );

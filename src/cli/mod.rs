@@ -149,6 +149,9 @@ enum Command {
         #[arg(long, env = "QUAKEDRIVE_LOG_JSON")]
         log_json: bool,
     },
+    /// Print the service's OpenAPI 3.1 document (what `/openapi.json` serves and
+    /// `openapi/openapi.json` holds).
+    Openapi,
     /// Manage the service's API keys.
     Keys {
         #[command(subcommand)]
@@ -405,6 +408,10 @@ fn run(cli: Cli) -> Result<(), String> {
             print_json(&presets)
         }
         Command::Demo { run } => run.run_in(&example_field()),
+        Command::Openapi => {
+            print!("{}", crate::service::openapi::document_json());
+            Ok(())
+        }
         Command::Keys {
             command:
                 KeysCommand::Create {

@@ -7,19 +7,20 @@ use axum::extract::rejection::JsonRejection;
 use axum::extract::{Path, State};
 use axum::http::{header, HeaderMap, StatusCode};
 use axum::response::{IntoResponse, Response};
-use axum::routing::{get, post};
 use axum::{Json, Router};
 use serde::Serialize;
 use serde_json::json;
+use utoipa::OpenApi;
+use utoipa_axum::router::OpenApiRouter;
+use utoipa_axum::routes;
 
 use super::auth::Tenant;
 use super::error::ApiError;
 use super::request::SimulationRequest;
 use super::store::InputTable;
 use super::store::{Job, JobState};
-use super::uploads;
 use super::worker::{FieldError, Shared};
-use crate::sim::{Preset, VehicleParams};
+use super::{bridges, uploads, vehicles};
 
 /// Settings the handlers need.
 #[derive(Debug, Clone)]
@@ -74,68 +75,90 @@ fn shed_beyond(
         .concurrency_limit(limit.max(1))
 }
 
-/// The routes of the service.
-pub fn router(state: ApiState) -> Router {
-    Router::new()
-        .route("/healthz", get(healthz))
-        .route("/readyz", get(readyz))
-        .route("/v1/vehicles", get(vehicles))
-        .route("/v1/simulations", post(submit))
-        .route("/v1/simulations/{id}", get(status))
-        .route("/v1/simulations/{id}/result", get(result))
-        .route("/v1/simulations/{id}/cancel", post(cancel))
-        .route("/v1/simulations/{id}/events", get(events))
-        .route("/v1/simulations/{id}/runs/{index}/history", get(history))
-        .route("/metrics", get(metrics))
-        .route("/v1/ground-motions", get(uploads::list_ground_motions))
-        .route(
-            "/v1/ground-motions/{id}",
-            get(uploads::get_ground_motion).delete(uploads::delete_ground_motion),
-        )
-        .route(
-            "/v1/ground-motions/{id}/series",
-            get(uploads::get_ground_motion_series),
-        )
-        .route(
-            "/v1/bridge-responses/{id}",
-            get(uploads::get_bridge_response),
-        )
-        // JSON requests keep axum's small default limit (2 MB); records and deck
-        // responses may be as large as the upload limit.
-        .merge(
-            Router::new()
-                .route("/v1/ground-motions", post(uploads::upload_ground_motion))
-                .route(
-                    "/v1/bridge-responses",
-                    post(uploads::upload_bridge_response),
-                )
-                .layer(axum::extract::DefaultBodyLimit::max(
-                    state.upload_limit_bytes,
-                ))
-                .layer(shed_beyond(state.max_uploads, "uploads")),
-        )
-        .layer(axum::middleware::from_fn_with_state(
-            state.clone(),
-            count_requests,
+/// The JSON API's routes, documented (JSON bodies keep axum's 2 MB default limit).
+fn json_routes() -> OpenApiRouter<ApiState> {
+    OpenApiRouter::new()
+        .routes(routes!(healthz))
+        .routes(routes!(readyz))
+        .routes(routes!(metrics))
+        .routes(routes!(submit))
+        .routes(routes!(status))
+        .routes(routes!(result))
+        .routes(routes!(cancel))
+        .routes(routes!(events))
+        .routes(routes!(history))
+        .routes(routes!(uploads::list_ground_motions))
+        .routes(routes!(
+            uploads::get_ground_motion,
+            uploads::delete_ground_motion
         ))
-        .layer(shed_beyond(state.max_requests, "requests"))
-        .layer(tower_http::timeout::TimeoutLayer::with_status_code(
-            StatusCode::REQUEST_TIMEOUT,
-            state.request_timeout,
-        ))
-        .layer(cors(&state.cors_origins))
-        .layer(tower_http::trace::TraceLayer::new_for_http().make_span_with(request_span))
-        .layer(tower_http::request_id::PropagateRequestIdLayer::x_request_id())
-        .layer(tower_http::request_id::SetRequestIdLayer::x_request_id(
-            tower_http::request_id::MakeRequestUuid,
-        ))
-        .with_state(state)
+        .routes(routes!(uploads::get_ground_motion_series))
+        .routes(routes!(uploads::get_bridge_response))
+        .routes(routes!(bridges::create_bridge, bridges::list_bridges))
+        .routes(routes!(bridges::get_bridge))
+        .routes(routes!(vehicles::list_vehicles, vehicles::create_vehicle))
+        .routes(routes!(vehicles::get_vehicle, vehicles::delete_vehicle))
 }
 
+/// The upload routes: records and deck responses, as large as the upload limit.
+fn upload_routes() -> OpenApiRouter<ApiState> {
+    OpenApiRouter::new()
+        .routes(routes!(uploads::upload_ground_motion))
+        .routes(routes!(uploads::upload_bridge_response))
+}
+
+/// Every route with its documentation (no state or limits yet).
+pub fn routes() -> OpenApiRouter<ApiState> {
+    OpenApiRouter::with_openapi(super::openapi::ApiDoc::openapi())
+        .merge(json_routes())
+        .merge(upload_routes())
+}
+
+/// The service: the routes with their limits, the documentation endpoints
+/// (`/openapi.json`, `/docs`) and the request layers.
+pub fn router(state: ApiState) -> Router {
+    let (json, _) = json_routes().split_for_parts();
+    let (uploads, _) = upload_routes().split_for_parts();
+    let document = super::openapi::document();
+    json.merge(
+        uploads
+            .layer(axum::extract::DefaultBodyLimit::max(
+                state.upload_limit_bytes,
+            ))
+            .layer(shed_beyond(state.max_uploads, "uploads")),
+    )
+    .merge(utoipa_swagger_ui::SwaggerUi::new("/docs").url("/openapi.json", document))
+    .layer(axum::middleware::from_fn_with_state(
+        state.clone(),
+        count_requests,
+    ))
+    .layer(shed_beyond(state.max_requests, "requests"))
+    .layer(tower_http::timeout::TimeoutLayer::with_status_code(
+        StatusCode::REQUEST_TIMEOUT,
+        state.request_timeout,
+    ))
+    .layer(cors(&state.cors_origins))
+    .layer(tower_http::trace::TraceLayer::new_for_http().make_span_with(request_span))
+    .layer(tower_http::request_id::PropagateRequestIdLayer::x_request_id())
+    .layer(tower_http::request_id::SetRequestIdLayer::x_request_id(
+        tower_http::request_id::MakeRequestUuid,
+    ))
+    .with_state(state)
+}
+
+/// Liveness: the process answers.
+#[utoipa::path(get, path = "/healthz", tag = "operations", security(()),
+    responses((status = 200, description = "The process is alive", body = String, example = "ok")))]
 async fn healthz() -> &'static str {
     "ok"
 }
 
+/// Readiness: the database answers and workers are alive.
+#[utoipa::path(get, path = "/readyz", tag = "operations", security(()),
+    responses(
+        (status = 200, description = "Ready", body = Object, example = json!({"ready": true, "database": true, "workers": 2})),
+        (status = 503, description = "Not ready: the database does not answer or no worker is alive", body = Object, example = json!({"ready": false, "database": false, "workers": 2})),
+    ))]
 async fn readyz(State(state): State<ApiState>) -> Response {
     let database = state.shared.store.ping().await;
     let workers = state.shared.alive.load(Ordering::SeqCst);
@@ -152,16 +175,21 @@ async fn readyz(State(state): State<ApiState>) -> Response {
         .into_response()
 }
 
-async fn vehicles() -> Json<Vec<VehicleParams>> {
-    Json(Preset::ALL.into_iter().map(VehicleParams::preset).collect())
-}
-
-/// A job as answered, with its links.
-#[derive(Serialize)]
-struct JobOut {
+/// A job as answered, with its progress and links.
+#[derive(Serialize, utoipa::ToSchema)]
+#[schema(example = json!({"id": "0b9e6a52-3f7e-4c55-9d61-6f1c2a7d8e90", "state": "running",
+    "created_at": "2026-12-12T13:48:46.123456Z", "started_at": "2026-12-12T13:48:46.130001Z",
+    "finished_at": null, "attempts": 1, "runs_total": 2, "runs_done": 1, "cancel_requested": false,
+    "error": null, "progress": 0.5, "links": {"self": "/v1/simulations/0b9e6a52-3f7e-4c55-9d61-6f1c2a7d8e90",
+    "result": "/v1/simulations/0b9e6a52-3f7e-4c55-9d61-6f1c2a7d8e90/result",
+    "cancel": "/v1/simulations/0b9e6a52-3f7e-4c55-9d61-6f1c2a7d8e90/cancel"}}))]
+pub struct JobOut {
     #[serde(flatten)]
     job: Job,
+    /// Runs done / runs total.
     progress: f64,
+    /// Where to read and act on it.
+    #[schema(value_type = Object)]
     links: serde_json::Value,
 }
 
@@ -183,23 +211,27 @@ fn job_out(job: Job) -> JobOut {
     }
 }
 
+/// Submits a simulation: stored before the answer, run by a worker.
+#[utoipa::path(post, path = "/v1/simulations", tag = "simulations",
+    params(("Idempotency-Key" = Option<String>, Header, description = "A key of yours: a retried POST with the same key returns the first job (200) instead of creating a second", example = "dash-2026-12-12-0001")),
+    request_body = SimulationRequest,
+    responses(
+        (status = 202, description = "Accepted and queued; `Location` names the job", body = JobOut),
+        (status = 200, description = "A job with this Idempotency-Key exists: that job", body = JobOut),
+        (status = 400, description = "A field is missing or out of range; the problem names it (`vehicles[1].speed_m_s ...`)", body = super::openapi::Problem, content_type = "application/problem+json"),
+        (status = 401, description = "No API key, or an unknown one", body = super::openapi::Problem, content_type = "application/problem+json"),
+        (status = 413, description = "The JSON is larger than 2 MB", body = super::openapi::Problem, content_type = "application/problem+json"),
+        (status = 503, description = "The queue is full (`--queue-depth`) or the server is overloaded; retry after `Retry-After` seconds", body = super::openapi::Problem, content_type = "application/problem+json"),
+    ))]
 async fn submit(
     State(state): State<ApiState>,
     Tenant(tenant): Tenant,
     headers: HeaderMap,
     body: Result<Json<SimulationRequest>, JsonRejection>,
 ) -> Result<Response, ApiError> {
-    let Json(request) = body.map_err(|e| {
-        if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
-            ApiError::TooLarge(format!(
-                "a simulation request is JSON of at most 2 MB: {}",
-                e.body_text()
-            ))
-        } else {
-            ApiError::BadRequest(e.body_text())
-        }
-    })?;
+    let Json(mut request) = body.map_err(json_error)?;
     check_inputs(&state, &request.field, &tenant).await?;
+    vehicles::resolve_vehicles(&state, &tenant, &mut request).await?;
     let field = state
         .shared
         .field(&request.field)
@@ -239,6 +271,16 @@ async fn submit(
     Ok((code, [(header::LOCATION, location)], Json(job_out(job))).into_response())
 }
 
+/// A JSON body that could not be had: too large (413) or malformed (400, with serde's
+/// message naming the field, line and column).
+pub fn json_error(e: JsonRejection) -> ApiError {
+    if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
+        ApiError::TooLarge(format!("a JSON request is at most 2 MB: {}", e.body_text()))
+    } else {
+        ApiError::BadRequest(e.body_text())
+    }
+}
+
 /// The stored inputs a request names must be the tenant's (others' look absent).
 async fn check_inputs(
     state: &ApiState,
@@ -276,6 +318,13 @@ async fn find(state: &ApiState, id: &str, tenant: &str) -> Result<Job, ApiError>
         .ok_or_else(|| ApiError::NotFound(format!("no simulation {id}")))
 }
 
+/// A job's state and progress.
+#[utoipa::path(get, path = "/v1/simulations/{id}", tag = "simulations",
+    params(("id" = String, Path, description = "The job's id")),
+    responses(
+        (status = 200, description = "The job", body = JobOut),
+        (status = 404, description = "No such job (or another tenant's)", body = super::openapi::Problem, content_type = "application/problem+json"),
+    ))]
 async fn status(
     State(state): State<ApiState>,
     Tenant(tenant): Tenant,
@@ -284,6 +333,15 @@ async fn status(
     Ok(Json(job_out(find(&state, &id, &tenant).await?)))
 }
 
+/// A succeeded job's risk summaries, one per vehicle run, in submission order.
+#[utoipa::path(get, path = "/v1/simulations/{id}/result", tag = "simulations",
+    params(("id" = String, Path, description = "The job's id")),
+    responses(
+        (status = 200, description = "`simulation` (the job) and `runs`: one risk summary per vehicle (max lateral displacement in the window and overall, sliding, lift-off, load-transfer ratios, lane margin; docs/model.md)", body = Object,
+            example = json!({"simulation": {"id": "0b9e6a52-3f7e-4c55-9d61-6f1c2a7d8e90", "state": "succeeded"}, "runs": [{"max_lateral_displacement_window": {"value": 0.041, "time_s": 7.3}}]})),
+        (status = 404, description = "No such job", body = super::openapi::Problem, content_type = "application/problem+json"),
+        (status = 409, description = "The job has not succeeded (yet): no result; the problem says its state and error", body = super::openapi::Problem, content_type = "application/problem+json"),
+    ))]
 async fn result(
     State(state): State<ApiState>,
     Tenant(tenant): Tenant,
@@ -311,6 +369,14 @@ async fn result(
     Ok(Json(json!({"simulation": job_out(job), "runs": runs})).into_response())
 }
 
+/// Cancels a job: a queued one at once, a running one within a second.
+#[utoipa::path(post, path = "/v1/simulations/{id}/cancel", tag = "simulations",
+    params(("id" = String, Path, description = "The job's id")),
+    responses(
+        (status = 202, description = "Cancellation asked; the job as it is now", body = JobOut),
+        (status = 404, description = "No such job", body = super::openapi::Problem, content_type = "application/problem+json"),
+        (status = 409, description = "The job has already ended", body = super::openapi::Problem, content_type = "application/problem+json"),
+    ))]
 async fn cancel(
     State(state): State<ApiState>,
     Tenant(tenant): Tenant,
@@ -342,6 +408,10 @@ async fn count_requests(
     response
 }
 
+/// Prometheus text: requests by status class, jobs by state, job durations, workers.
+#[utoipa::path(get, path = "/metrics", tag = "operations", security(()),
+    responses((status = 200, description = "Prometheus text exposition format 0.0.4", body = String, content_type = "text/plain",
+        example = "# TYPE quakedrive_jobs gauge\nquakedrive_jobs{state=\"queued\"} 0\n")))]
 async fn metrics(State(state): State<ApiState>) -> Result<Response, ApiError> {
     let jobs = state.shared.store.jobs_by_state().await?;
     let text = state
@@ -353,6 +423,13 @@ async fn metrics(State(state): State<ApiState>) -> Result<Response, ApiError> {
 
 /// `GET /v1/simulations/{id}/events`: Server-Sent Events of the job's state and
 /// progress, from its state at connection to its end, so dashboards need not poll.
+#[utoipa::path(get, path = "/v1/simulations/{id}/events", tag = "simulations",
+    params(("id" = String, Path, description = "The job's id")),
+    responses(
+        (status = 200, description = "Server-Sent Events: `state` and `progress` events, each a JobOut as JSON, from the job's state now to its end", content_type = "text/event-stream", body = String,
+            example = "event: progress\ndata: {\"id\":\"0b9e6a52-3f7e-4c55-9d61-6f1c2a7d8e90\",\"state\":\"running\",\"runs_done\":1,\"runs_total\":2,\"progress\":0.5}\n\n"),
+        (status = 404, description = "No such job", body = super::openapi::Problem, content_type = "application/problem+json"),
+    ))]
 async fn events(
     State(state): State<ApiState>,
     Tenant(tenant): Tenant,
@@ -411,8 +488,9 @@ async fn events(
 }
 
 /// Query of the history endpoint.
-#[derive(Debug, serde::Deserialize)]
+#[derive(Debug, serde::Deserialize, utoipa::IntoParams)]
 #[serde(deny_unknown_fields)]
+#[into_params(parameter_in = Query)]
 struct HistoryQuery {
     /// Comma-separated channel names (default: all that were kept).
     channels: Option<String>,
@@ -422,6 +500,18 @@ struct HistoryQuery {
 
 /// `GET /v1/simulations/{id}/runs/{index}/history`: the kept time histories of one run,
 /// as JSON columns or, with `Accept: text/csv`, as CSV.
+#[utoipa::path(get, path = "/v1/simulations/{id}/runs/{index}/history", tag = "simulations",
+    params(
+        ("id" = String, Path, description = "The job's id"),
+        ("index" = i64, Path, description = "The run's index in the submission, from 0"),
+        HistoryQuery,
+    ),
+    responses(
+        (status = 200, description = "Columns `t_s` and one per channel (JSON), or CSV with `Accept: text/csv`", body = Object,
+            example = json!({"t_s": [0.0, 0.025], "lateral_displacement_m": [0.0, 0.0001]})),
+        (status = 400, description = "An unknown channel or decimation 0", body = super::openapi::Problem, content_type = "application/problem+json"),
+        (status = 404, description = "No such job, or its time histories were not kept", body = super::openapi::Problem, content_type = "application/problem+json"),
+    ))]
 async fn history(
     State(state): State<ApiState>,
     Tenant(tenant): Tenant,

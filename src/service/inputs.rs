@@ -13,7 +13,7 @@ use crate::input::assemble::AbsoluteDeck;
 use crate::sim::{DeckResponse, ExcitationField, GroundMotion};
 
 /// A stored ground motion as listed.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
 pub struct GroundMotionInfo {
     /// Its id.
     pub id: String,
@@ -30,7 +30,7 @@ pub struct GroundMotionInfo {
 }
 
 /// A stored bridge response as listed.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
 pub struct BridgeResponseInfo {
     /// Its id.
     pub id: String,
@@ -40,6 +40,8 @@ pub struct BridgeResponseInfo {
     pub created_at: String,
     /// The ground motion it responds to (the free field off the deck).
     pub ground_motion_id: String,
+    /// The bridge whose node table it used, when uploaded with `bridge=ID`.
+    pub bridge_id: Option<String>,
     /// Time step [s].
     pub dt_s: f64,
     /// Time steps.
@@ -185,10 +187,11 @@ impl Store {
         &self,
         tenant: &str,
         name: &str,
-        ground_motion_id: &str,
+        links: (&str, Option<&str>),
         deck: &AbsoluteDeck,
         source: &serde_json::Value,
     ) -> Result<BridgeResponseInfo, sqlx::Error> {
+        let (ground_motion_id, bridge_id) = links;
         let id = uuid::Uuid::new_v4().to_string();
         let created_at = now_rfc3339();
         let mut series: Vec<&[f64]> = deck.accel.iter().map(Vec::as_slice).collect();
@@ -196,8 +199,8 @@ impl Store {
             series.push(rx);
         }
         sqlx::query(
-            "INSERT INTO bridge_responses (id, name, created_at, ground_motion_id, source, dt_s, steps, nodes, data, has_torsion, tenant)
-             VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11)",
+            "INSERT INTO bridge_responses (id, name, created_at, ground_motion_id, source, dt_s, steps, nodes, data, has_torsion, tenant, bridge_id)
+             VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12)",
         )
         .bind(&id)
         .bind(name)
@@ -210,6 +213,7 @@ impl Store {
         .bind(encode(&series))
         .bind(i64::from(deck.torsion.is_some()))
         .bind(tenant)
+        .bind(bridge_id)
         .execute(self.pool())
         .await?;
         Ok(BridgeResponseInfo {
@@ -217,6 +221,7 @@ impl Store {
             name: name.to_owned(),
             created_at,
             ground_motion_id: ground_motion_id.to_owned(),
+            bridge_id: bridge_id.map(str::to_owned),
             dt_s: deck.dt_s,
             steps: deck.steps as i64,
             nodes: deck.chainage_m.len() as i64,
@@ -230,7 +235,7 @@ impl Store {
         id: &str,
     ) -> Result<Option<(BridgeResponseInfo, String)>, sqlx::Error> {
         let row = sqlx::query(
-            "SELECT id, name, created_at, ground_motion_id, dt_s, steps, nodes, has_torsion, source FROM bridge_responses WHERE id = $1",
+            "SELECT id, name, created_at, ground_motion_id, bridge_id, dt_s, steps, nodes, has_torsion, source FROM bridge_responses WHERE id = $1",
         )
         .bind(id)
         .fetch_optional(self.pool())
@@ -288,6 +293,7 @@ fn br_info(r: &sqlx::any::AnyRow) -> BridgeResponseInfo {
         name: r.get("name"),
         created_at: r.get("created_at"),
         ground_motion_id: r.get("ground_motion_id"),
+        bridge_id: r.get("bridge_id"),
         dt_s: r.get("dt_s"),
         steps: r.get("steps"),
         nodes: r.get("nodes"),

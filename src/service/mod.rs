@@ -11,12 +11,15 @@
 pub mod api;
 pub mod arrays;
 pub mod auth;
+pub mod bridges;
 pub mod error;
 pub mod inputs;
 pub mod metrics;
+pub mod openapi;
 pub mod request;
 pub mod store;
 pub mod uploads;
+pub mod vehicles;
 pub mod worker;
 
 use std::net::SocketAddr;

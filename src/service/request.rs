@@ -11,7 +11,7 @@ use crate::sim::{
 pub const MAX_RUNS_PER_JOB: usize = 1000;
 
 /// A field known by name.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum NamedField {
     /// The bundled example: a synthetic earthquake on a 1330 m, 91-node deck.
@@ -20,7 +20,7 @@ pub enum NamedField {
 
 /// The excitation a job runs in: `"example"`, or `{"ground_motion": ID}` for a road, or
 /// `{"ground_motion": ID, "bridge_response": ID}` for a bridge.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(untagged)]
 pub enum FieldRef {
     /// A field known by name.
@@ -48,21 +48,24 @@ impl FieldRef {
     }
 }
 
-/// A vehicle: a preset's name or every parameter (as `GET /v1/vehicles` lists them).
+/// A vehicle: a preset's name (`car`, `bus`, `truck`), the id or name of one of your
+/// vehicles (`POST /v1/vehicles`), or every parameter (as `GET /v1/vehicles` shows them).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(untagged)]
 pub enum VehicleSpec {
-    /// `"car"`, `"bus"` or `"truck"`.
+    /// `"car"`, `"bus"`, `"truck"`, or one of your vehicles' id or name.
     Preset(String),
-    /// A custom vehicle.
+    /// Every parameter.
     Custom(Box<VehicleParams>),
 }
 
 /// One vehicle run of a job.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct VehicleRun {
-    /// The vehicle.
+    /// The vehicle: `"car"`, `"bus"`, `"truck"`, one of your vehicles' id or name, or an
+    /// object with every parameter (as `GET /v1/vehicles` shows them).
+    #[schema(value_type = Value, example = json!("car"))]
     pub vehicle: VehicleSpec,
     /// Origin chainage of the centre of gravity [m] (or `origin_node`).
     #[serde(default)]
@@ -72,8 +75,9 @@ pub struct VehicleRun {
     pub origin_node: Option<usize>,
     /// Intended speed [m/s], 0 to 40.
     pub speed_m_s: f64,
-    /// Direction of travel (default: increasing chainage).
+    /// Direction of travel: `increasing_chainage` (default) or `decreasing_chainage`.
     #[serde(default)]
+    #[schema(value_type = String, example = "increasing_chainage")]
     pub travel: Travel,
     /// Lateral position of the lane on the deck, +Y [m] (default 0).
     #[serde(default)]
@@ -84,13 +88,16 @@ pub struct VehicleRun {
     /// Length of the run [s] (default: to the end of the excitation).
     #[serde(default)]
     pub duration_s: Option<f64>,
-    /// Summary window (default: ground PGA to PGA + 5 s).
+    /// Summary window (default: ground PGA to PGA + 5 s):
+    /// `{"kind": "after_ground_pga", "duration_s": 5}` or
+    /// `{"kind": "explicit", "start_s": 2, "end_s": 12}`.
     #[serde(default)]
+    #[schema(value_type = Option<Object>)]
     pub window: Option<SummaryWindow>,
 }
 
 /// Which time histories a job keeps (for every run).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct HistorySpec {
     /// Keep every n-th step (default 10), 1 to 10 000.
@@ -137,15 +144,19 @@ impl HistorySpec {
 }
 
 /// A simulation job: vehicles in one excitation field.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+#[schema(example = json!({"field": "example", "vehicles": [
+    {"vehicle": "car", "speed_m_s": 20.0},
+    {"vehicle": "bus", "origin_node": 23, "speed_m_s": 14.0, "travel": "decreasing_chainage"}]}))]
 #[serde(deny_unknown_fields)]
 pub struct SimulationRequest {
     /// The excitation.
     pub field: FieldRef,
     /// The runs, 1 to [`MAX_RUNS_PER_JOB`].
     pub vehicles: Vec<VehicleRun>,
-    /// Solver settings (default: `SolverOptions::default()`).
+    /// Solver settings (default: time step 0.0025 s; see docs/model.md).
     #[serde(default)]
+    #[schema(value_type = Option<Object>)]
     pub solver: Option<SolverOptions>,
     /// Time histories to keep for every run (default: none, summaries only).
     #[serde(default)]

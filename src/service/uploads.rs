@@ -112,8 +112,9 @@ fn body_error(status: StatusCode, text: String) -> ApiError {
 }
 
 /// Query of `POST /v1/ground-motions`.
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Deserialize, utoipa::IntoParams)]
 #[serde(deny_unknown_fields)]
+#[into_params(parameter_in = Query)]
 pub struct GroundMotionQuery {
     /// A name for the record (default: the first file's name).
     name: Option<String>,
@@ -150,6 +151,18 @@ fn read_options(
 }
 
 /// `POST /v1/ground-motions`: one or more record files (raw body or multipart parts).
+#[utoipa::path(post, path = "/v1/ground-motions", tag = "ground-motions",
+    params(GroundMotionQuery),
+    request_body(content = String, content_type = "text/plain",
+        description = "The record file as the body (PEER AT2, K-NET/KiK-net, COSMOS V1/V2, DMG V2, one- or two-column text, CSV, JSON), or `multipart/form-data` with one `file` part per component file",
+        example = "0.00 0.0010\n0.01 0.0032\n0.02 -0.0041\n"),
+    responses(
+        (status = 201, description = "Stored; `Location` names it. The body has the listing, what was read and the intensity measures (PGA, PGV, PGD, Arias, significant duration, JMA intensity, SI, spectra) on the deck axes", body = Object,
+            example = json!({"ground_motion": {"id": "8c1f0f9e-5d7a-4f2e-9a57-3d2b8f3c1e10", "name": "elcentro", "created_at": "2026-12-12T13:48:46.123456Z", "dt_s": 0.02, "samples": 2688, "duration_s": 53.74}, "measures": {"x": {"pga_m_s2": 3.42}}})),
+        (status = 400, description = "The file cannot be read (the problem names the file and line), or a parameter is wrong", body = super::openapi::Problem, content_type = "application/problem+json"),
+        (status = 413, description = "Larger than the upload limit (`--upload-limit-mib`)", body = super::openapi::Problem, content_type = "application/problem+json"),
+        (status = 503, description = "Too many uploads at once; retry after `Retry-After` seconds", body = super::openapi::Problem, content_type = "application/problem+json"),
+    ))]
 pub async fn upload_ground_motion(
     State(state): State<ApiState>,
     Tenant(tenant): Tenant,
@@ -223,8 +236,9 @@ pub async fn upload_ground_motion(
 }
 
 /// Query of `GET /v1/ground-motions`.
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Deserialize, utoipa::IntoParams)]
 #[serde(deny_unknown_fields)]
+#[into_params(parameter_in = Query)]
 pub struct PageQuery {
     /// At most this many (1 to 500, default 50).
     limit: Option<i64>,
@@ -233,6 +247,13 @@ pub struct PageQuery {
 }
 
 /// `GET /v1/ground-motions`: a page, oldest first.
+#[utoipa::path(get, path = "/v1/ground-motions", tag = "ground-motions",
+    params(PageQuery),
+    responses(
+        (status = 200, description = "A page of your ground motions, oldest first; `next_after` is the cursor of the next page (null on the last)", body = Object,
+            example = json!({"items": [{"id": "8c1f0f9e-5d7a-4f2e-9a57-3d2b8f3c1e10", "name": "elcentro", "created_at": "2026-12-12T13:48:46.123456Z", "dt_s": 0.02, "samples": 2688, "duration_s": 53.74}], "next_after": null})),
+        (status = 400, description = "`limit` out of range", body = super::openapi::Problem, content_type = "application/problem+json"),
+    ))]
 pub async fn list_ground_motions(
     State(state): State<ApiState>,
     Tenant(tenant): Tenant,
@@ -256,6 +277,12 @@ pub async fn list_ground_motions(
 }
 
 /// `GET /v1/ground-motions/{id}`: listing, source and intensity measures.
+#[utoipa::path(get, path = "/v1/ground-motions/{id}", tag = "ground-motions",
+    params(("id" = String, Path, description = "The ground motion's id")),
+    responses(
+        (status = 200, description = "The listing (`ground_motion`, a GroundMotionInfo), what was read (`source`: files, formats, metadata, axis mapping) and the intensity measures (`measures`)", body = Object),
+        (status = 404, description = "No such ground motion", body = super::openapi::Problem, content_type = "application/problem+json"),
+    ))]
 pub async fn get_ground_motion(
     State(state): State<ApiState>,
     Tenant(tenant): Tenant,
@@ -279,6 +306,13 @@ pub async fn get_ground_motion(
 }
 
 /// `GET /v1/ground-motions/{id}/series`: the samples on the deck axes, columnar.
+#[utoipa::path(get, path = "/v1/ground-motions/{id}/series", tag = "ground-motions",
+    params(("id" = String, Path, description = "The ground motion's id")),
+    responses(
+        (status = 200, description = "The samples on the deck axes [m/s2], columnar", body = Object,
+            example = json!({"dt_s": 0.01, "x_m_s2": [0.0, 0.012], "y_m_s2": [0.0, 0.031], "z_m_s2": [0.0, -0.004]})),
+        (status = 404, description = "No such ground motion", body = super::openapi::Problem, content_type = "application/problem+json"),
+    ))]
 pub async fn get_ground_motion_series(
     State(state): State<ApiState>,
     Tenant(tenant): Tenant,
@@ -295,6 +329,13 @@ pub async fn get_ground_motion_series(
 }
 
 /// `DELETE /v1/ground-motions/{id}`: refused while a job or a bridge response uses it.
+#[utoipa::path(delete, path = "/v1/ground-motions/{id}", tag = "ground-motions",
+    params(("id" = String, Path, description = "The ground motion's id")),
+    responses(
+        (status = 204, description = "Deleted"),
+        (status = 404, description = "No such ground motion", body = super::openapi::Problem, content_type = "application/problem+json"),
+        (status = 409, description = "A queued or running simulation or a bridge response uses it", body = super::openapi::Problem, content_type = "application/problem+json"),
+    ))]
 pub async fn delete_ground_motion(
     State(state): State<ApiState>,
     Tenant(tenant): Tenant,
@@ -314,14 +355,18 @@ pub async fn delete_ground_motion(
 }
 
 /// Query of `POST /v1/bridge-responses`.
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Deserialize, utoipa::IntoParams)]
 #[serde(deny_unknown_fields)]
+#[into_params(parameter_in = Query)]
 pub struct BridgeResponseQuery {
     /// The ground motion this deck response is the bridge's answer to.
     ground_motion: String,
+    /// A stored bridge whose node table to use (instead of a `nodes` part).
+    bridge: Option<String>,
     /// A name (default: the first response file's name).
     name: Option<String>,
     /// `opensees`, `csv` or `json` (default: from the file extension).
+    #[param(value_type = Option<String>, example = "opensees")]
     format: Option<DeckFormat>,
     /// The accelerations are relative to the ground (default false: absolute).
     #[serde(default)]
@@ -333,6 +378,17 @@ pub struct BridgeResponseQuery {
 /// `POST /v1/bridge-responses`: multipart with a `nodes` part (the node table), the
 /// response files (parts named `X`, `Y`, `Z`, `RX`, or files named `*_X` ...), and
 /// optionally one `recorder` part per response file with its OpenSees recorder command.
+#[utoipa::path(post, path = "/v1/bridge-responses", tag = "bridges",
+    params(BridgeResponseQuery),
+    request_body(content = String, content_type = "multipart/form-data",
+        description = "Parts: `nodes` (the deck node table, unless `bridge` is given), the response files (parts `X`, `Y`, `Z`, `RX`, or files named `*_X` ...: OpenSees recorder output, wide CSV or JSON as docs/inputs.md describes), and optionally one `recorder` part per response file with its OpenSees recorder command"),
+    responses(
+        (status = 201, description = "Stored as absolute accelerations; `Location` names it", body = Object,
+            example = json!({"bridge_response": {"id": "5b7c1d2e-0f3a-4b6c-8d9e-1a2b3c4d5e6f", "name": "deck_accel_X.out", "created_at": "2026-12-12T13:48:46.123456Z", "ground_motion_id": "8c1f0f9e-5d7a-4f2e-9a57-3d2b8f3c1e10", "bridge_id": null, "dt_s": 0.01, "steps": 3619, "nodes": 91, "has_torsion": false}, "notes": []})),
+        (status = 400, description = "A file cannot be read or does not fit the node table or the ground motion (the problem names the file, line and node)", body = super::openapi::Problem, content_type = "application/problem+json"),
+        (status = 413, description = "Larger than the upload limit", body = super::openapi::Problem, content_type = "application/problem+json"),
+        (status = 503, description = "Too many uploads at once; retry after `Retry-After` seconds", body = super::openapi::Problem, content_type = "application/problem+json"),
+    ))]
 pub async fn upload_bridge_response(
     State(state): State<ApiState>,
     Tenant(tenant): Tenant,
@@ -355,7 +411,24 @@ pub async fn upload_bridge_response(
         )),
         other => other,
     })?;
+    let stored_table = match &query.bridge {
+        None => None,
+        Some(id) => {
+            let (_, file, text) = state
+                .shared
+                .store
+                .bridge(&tenant, id)
+                .await?
+                .ok_or_else(|| ApiError::BadRequest(format!("bridge: no bridge {id}")))?;
+            Some((file, text))
+        }
+    };
     let files = uploads(request, "deck.json").await?;
+    if stored_table.is_some() && files.iter().any(|u| u.field == "nodes") {
+        return Err(ApiError::BadRequest(
+            "give the node table as `bridge=ID` or as a `nodes` part, not both".into(),
+        ));
+    }
     let ground = state
         .shared
         .store
@@ -373,7 +446,7 @@ pub async fn upload_bridge_response(
         let text = |u: &Upload| {
             std::str::from_utf8(&u.bytes).map(str::to_owned).map_err(|e| format!("{}: not UTF-8 text: {e}", u.name))
         };
-        let mut table = None;
+        let mut table = stored_table;
         let mut recorders = Vec::new();
         let mut responses: Vec<(String, String)> = Vec::new();
         for u in &files {
@@ -416,7 +489,13 @@ pub async fn upload_bridge_response(
     let info = state
         .shared
         .store
-        .put_bridge_response(&tenant, &name, &query.ground_motion, &deck, &source)
+        .put_bridge_response(
+            &tenant,
+            &name,
+            (&query.ground_motion, query.bridge.as_deref()),
+            &deck,
+            &source,
+        )
         .await?;
     let location = format!("/v1/bridge-responses/{}", info.id);
     Ok((
@@ -428,6 +507,12 @@ pub async fn upload_bridge_response(
 }
 
 /// `GET /v1/bridge-responses/{id}`.
+#[utoipa::path(get, path = "/v1/bridge-responses/{id}", tag = "bridges",
+    params(("id" = String, Path, description = "The bridge response's id")),
+    responses(
+        (status = 200, description = "The listing (`bridge_response`, a BridgeResponseInfo), its deck nodes and the readers' notes", body = Object),
+        (status = 404, description = "No such bridge response", body = super::openapi::Problem, content_type = "application/problem+json"),
+    ))]
 pub async fn get_bridge_response(
     State(state): State<ApiState>,
     Tenant(tenant): Tenant,

@@ -178,6 +178,7 @@ pub struct AligningCoefficients {
 
 /// A complete MF 5.2 pure-slip coefficient set of one tyre.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct MagicFormulaCoefficients {
     /// Human-readable name, e.g. the tyre size.
     pub name: String,

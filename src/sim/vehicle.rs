@@ -47,6 +47,7 @@ impl Preset {
 
 /// The tyre of a vehicle: a Magic Formula coefficient set and its scaling.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct TyreSpec {
     /// Published Magic Formula (MF 5.2) coefficients.
     pub coefficients: MagicFormulaCoefficients,
@@ -60,6 +61,7 @@ pub struct TyreSpec {
 /// Fields carry their unit in the name; the comment on each gives the symbol of the
 /// paper and the admissible range that [`VehicleParams::validate`] enforces.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct VehicleParams {
     /// Human-readable name (`car`, `bus`, `truck` for presets).
     pub name: String,
