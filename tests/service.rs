@@ -1367,6 +1367,125 @@ fn the_api_documents_itself_offline() {
     assert!(init.contains("/openapi.json"), "{init}");
 }
 
+/// The README's tour, as a user with their own files does it: a key, a PEER AT2 record,
+/// an OpenSees model's recorder output (three `-time` files, X, Y, Z) with its node table,
+/// a car at 20 m/s from the entry, poll, read the summary. The files are written here in
+/// the formats those programs write.
+fn the_readme_tour_works_with_a_key_an_at2_record_and_opensees_output(backend: Backend) {
+    let Some(db) = Db::new(backend) else { return };
+    let key = create_key(&db, "tour");
+    let s = Server::start_with_keys(&db, &[]);
+    let c = client();
+    let (dt, n) = (0.01, 1500);
+    let ground_g: Vec<f64> = (0..n)
+        .map(|k| {
+            let t = k as f64 * dt;
+            0.25 * (t / 3.0).min(1.0)
+                * (-(t - 6.0).max(0.0) / 4.0).exp()
+                * (std::f64::consts::TAU * 1.1 * t).sin()
+        })
+        .collect();
+    let mut at2 = String::from(
+        "PEER NGA STRONG MOTION DATABASE RECORD\nSynthetic, tour test, component 090\n\
+         ACCELERATION TIME SERIES IN UNITS OF G\n",
+    );
+    at2.push_str(&format!("NPTS=  {n}, DT=   .0100 SEC\n"));
+    for chunk in ground_g.chunks(5) {
+        let line: Vec<String> = chunk.iter().map(|a| format!("{a:15.7E}")).collect();
+        at2.push_str(&line.join(""));
+        at2.push('\n');
+    }
+    // Nine deck nodes over 400 m; a recorder with -time writes `t a_1 ... a_9` per step.
+    let nodes: Vec<(u32, f64)> = (0..9).map(|i| (101 + i, 50.0 * i as f64)).collect();
+    let mut table = String::from("node_id,x_m\n");
+    for (id, x) in &nodes {
+        table.push_str(&format!("{id},{x}\n"));
+    }
+    let recorder = |amplify: f64| {
+        let mut out = String::new();
+        for (k, a) in ground_g.iter().enumerate() {
+            out.push_str(&format!("{:.2}", k as f64 * dt));
+            for (j, _) in nodes.iter().enumerate() {
+                let shape = (std::f64::consts::PI * j as f64 / 8.0).sin();
+                out.push_str(&format!(" {:.6e}", 9.81 * a * (1.0 + amplify * shape)));
+            }
+            out.push('\n');
+        }
+        out
+    };
+    let r = c
+        .post(s.url("/v1/ground-motions?axes=X%3D%231,Y%3D%231,Z%3D0.5*%231&name=tour"))
+        .bearer_auth(&key)
+        .body(at2)
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 201, "{}", r.text().unwrap());
+    let gm: Value = r.json().unwrap();
+    let gm_id = gm["ground_motion"]["id"].as_str().unwrap().to_owned();
+    assert_eq!(gm["ground_motion"]["samples"], n);
+    let part = |name: &str, text: String| {
+        reqwest::blocking::multipart::Part::text(text).file_name(name.to_owned())
+    };
+    let form = reqwest::blocking::multipart::Form::new()
+        .part("nodes", part("nodes.csv", table))
+        .part("X", part("deck_accel_X.out", recorder(0.2)))
+        .part("Y", part("deck_accel_Y.out", recorder(1.5)))
+        .part("Z", part("deck_accel_Z.out", recorder(0.8)));
+    let r = c
+        .post(s.url(&format!("/v1/bridge-responses?ground_motion={gm_id}")))
+        .bearer_auth(&key)
+        .multipart(form)
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 201, "{}", r.text().unwrap());
+    let br: Value = r.json().unwrap();
+    let br_id = br["bridge_response"]["id"].as_str().unwrap().to_owned();
+    assert_eq!(br["bridge_response"]["nodes"], 9);
+    assert_eq!(br["bridge_response"]["steps"], n);
+    let body = json!({"field": {"ground_motion": gm_id, "bridge_response": br_id},
+                      "vehicles": [{"vehicle": "car", "speed_m_s": 20.0, "origin_node": 1}]});
+    let r = c
+        .post(s.url("/v1/simulations"))
+        .bearer_auth(&key)
+        .json(&body)
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 202);
+    let location = r.headers()["location"].to_str().unwrap().to_owned();
+    let start = Instant::now();
+    let job: Value = loop {
+        let job: Value = c
+            .get(s.url(&location))
+            .bearer_auth(&key)
+            .send()
+            .unwrap()
+            .json()
+            .unwrap();
+        if job["state"] == "succeeded" {
+            break job;
+        }
+        assert!(
+            job["state"] != "failed" && start.elapsed() < Duration::from_secs(30),
+            "{job}"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    let result: Value = c
+        .get(s.url(job["links"]["result"].as_str().unwrap()))
+        .bearer_auth(&key)
+        .send()
+        .unwrap()
+        .json()
+        .unwrap();
+    let summary = &result["runs"][0];
+    let lateral = summary["max_lateral_displacement_window"]["value"]
+        .as_f64()
+        .unwrap();
+    // A 0.25 g record amplified up to 2.5 times on the deck moves a car sideways by
+    // centimetres to decimetres, not by nothing and not off the bridge.
+    assert!(lateral > 1e-3 && lateral < 2.0, "{summary}");
+}
+
 on_both_backends!(
     a_simulation_goes_from_submission_to_result,
     bad_requests_get_problem_documents,
@@ -1385,4 +1504,5 @@ on_both_backends!(
     bursts_beyond_the_concurrency_limits_get_503,
     bridges_hold_node_tables_that_deck_responses_reuse,
     custom_vehicles_are_stored_and_run_like_their_parameters,
+    the_readme_tour_works_with_a_key_an_at2_record_and_opensees_output,
 );

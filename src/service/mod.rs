@@ -17,6 +17,7 @@ pub mod inputs;
 pub mod metrics;
 pub mod openapi;
 pub mod request;
+pub mod solver_pool;
 pub mod store;
 pub mod uploads;
 pub mod vehicles;
@@ -94,6 +95,7 @@ pub async fn run(settings: Settings) -> Result<(), String> {
         fields: inputs::FieldCache::default(),
         changes: tokio::sync::broadcast::channel(1024).0,
         metrics: metrics::Metrics::default(),
+        solver: solver_pool::SolverPool::new(settings.workers)?,
     });
     // Two stages of shutdown: `draining` stops the claiming of jobs, `interrupt` stops
     // the running ones (which are then queued again).

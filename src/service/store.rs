@@ -385,6 +385,15 @@ impl Store {
         runs_done: usize,
     ) -> Result<(), sqlx::Error> {
         let mut tx = self.pool.begin().await?;
+        if self.backend == Backend::Postgres {
+            // A run's rows need not reach the disk before the worker goes on: the job's
+            // final state is committed synchronously after them (flushing them too), and
+            // a job whose end was not recorded is run again after a crash. This saves one
+            // WAL flush per run, which under load is what status reads wait behind.
+            sqlx::query("SET LOCAL synchronous_commit = off")
+                .execute(&mut *tx)
+                .await?;
+        }
         sqlx::query(
             "INSERT INTO run_results (job_id, run_index, summary) VALUES ($1, $2, $3)
              ON CONFLICT (job_id, run_index) DO UPDATE SET summary = excluded.summary",

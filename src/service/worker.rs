@@ -1,4 +1,4 @@
-//! Workers: claim queued jobs, run them off the async threads, store every run's
+//! Workers: claim queued jobs, run them on the solver threads, store every run's
 //! result, and honour cancellation and shutdown.
 
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -32,6 +32,8 @@ pub struct Shared {
     pub changes: tokio::sync::broadcast::Sender<String>,
     /// Counters and durations for `/metrics`.
     pub metrics: super::metrics::Metrics,
+    /// The threads the runs execute on.
+    pub solver: super::solver_pool::SolverPool,
 }
 
 impl Shared {
@@ -193,12 +195,12 @@ async fn run_job(shared: &Arc<Shared>, job: Job, mut shutdown: watch::Receiver<b
     let mut outcome = Ok(());
     for (index, scenario) in scenarios.into_iter().enumerate() {
         let (field, stop_flag, history) = (field.clone(), stop.clone(), history.clone());
-        let run = tokio::task::spawn_blocking(move || {
-            run_one(&field, &scenario, &options, history.as_ref(), &stop_flag)
-        })
-        .await;
+        let run = shared
+            .solver
+            .run(move || run_one(&field, &scenario, &options, history.as_ref(), &stop_flag))
+            .await;
         match run {
-            Ok(Ok(Some((summary, history)))) => {
+            Some(Ok(Some((summary, history)))) => {
                 let stored = shared
                     .store
                     .put_run(&id, index, &summary, history.as_ref(), index + 1)
@@ -209,16 +211,18 @@ async fn run_job(shared: &Arc<Shared>, job: Job, mut shutdown: watch::Receiver<b
                 }
                 let _ = shared.changes.send(id.clone());
             }
-            Ok(Ok(None)) => {
+            Some(Ok(None)) => {
                 outcome = Err(String::new());
                 break;
             }
-            Ok(Err(e)) => {
+            Some(Err(e)) => {
                 outcome = Err(format!("run {index}: {e}"));
                 break;
             }
-            Err(e) => {
-                outcome = Err(format!("run {index} panicked: {e}"));
+            None => {
+                outcome = Err(format!(
+                    "run {index} panicked (a bug: the log has the cause)"
+                ));
                 break;
             }
         }
