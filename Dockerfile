@@ -1,11 +1,13 @@
 # Multi-stage build of the quakedrive service. The build stage runs the same commands as
 # the README (`cargo build --release`, and `cargo test --release` in CI), so CI exercises
-# every step that matters here.
+# every step that matters here. The image keeps its SQLite data in the volume; set
+# DATABASE_URL=postgres://... to use PostgreSQL instead.
 FROM rust:1-slim-bookworm AS build
 WORKDIR /src
 COPY Cargo.toml Cargo.lock ./
 COPY src src
 COPY migrations migrations
+COPY openapi openapi
 COPY benches benches
 COPY tests tests
 RUN cargo build --release --locked --bin quakedrive

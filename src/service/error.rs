@@ -2,8 +2,9 @@
 
 use axum::http::{header, StatusCode};
 use axum::response::{IntoResponse, Response};
-use serde::Serialize;
 use thiserror::Error;
+
+use super::openapi::Problem;
 
 /// What a request can fail with. Each variant's document names its HTTP status.
 #[derive(Debug, Error)]
@@ -40,15 +41,6 @@ impl From<sqlx::Error> for ApiError {
     }
 }
 
-#[derive(Serialize)]
-struct Problem<'a> {
-    #[serde(rename = "type")]
-    kind: &'a str,
-    title: &'a str,
-    status: u16,
-    detail: String,
-}
-
 impl IntoResponse for ApiError {
     fn into_response(self) -> Response {
         let (status, title) = match &self {
@@ -65,8 +57,8 @@ impl IntoResponse for ApiError {
             }
         };
         let body = Problem {
-            kind: "about:blank",
-            title,
+            kind: "about:blank".into(),
+            title: title.into(),
             status: status.as_u16(),
             detail: self.to_string(),
         };

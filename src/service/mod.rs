@@ -1,12 +1,11 @@
 //! The networked service: an axum HTTP API over a durable job queue in SQLite or
-//! PostgreSQL, with
-//! workers inside the process running the solver off the async threads.
+//! PostgreSQL, with workers inside the process running the solver on a pool of their own.
 //!
-//! What it offers today (issue 4 is under way): uploads of ground motions and bridge
-//! deck responses (stored as binary arrays), simulation jobs on them or on the bundled
-//! example, their status, results and cancellation, the vehicle presets, and `/healthz`
-//! and `/readyz`. Jobs are in the database before `202 Accepted` is sent; jobs left
-//! running by a crash run again on the next start.
+//! Ground motions, bridges, deck responses and custom vehicles are uploaded and stored (the
+//! arrays compressed); simulation jobs on them or on the bundled example are queued, run
+//! and their summaries and time histories stored. Jobs are in the database before `202
+//! Accepted` is sent; jobs left running by a crash run again on the next start; a shutdown
+//! lets running jobs finish within a grace period. docs/service.md has the whole story.
 
 pub mod api;
 pub mod arrays;
