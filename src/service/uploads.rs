@@ -169,6 +169,9 @@ pub async fn upload_ground_motion(
     Query(query): Query<GroundMotionQuery>,
     request: Request,
 ) -> Result<Response, ApiError> {
+    // The body is read before anything is checked: a client still sending it would
+    // otherwise meet a closed connection instead of the problem document.
+    let files = uploads(request, query.name.as_deref().unwrap_or("upload")).await?;
     let options = read_options(query.format.as_deref(), query.units.as_deref(), query.dt_s)?;
     let axes = query
         .axes
@@ -176,7 +179,6 @@ pub async fn upload_ground_motion(
         .map(str::parse::<AxisMap>)
         .transpose()
         .map_err(|e| ApiError::BadRequest(format!("axes: {e}")))?;
-    let files = uploads(request, query.name.as_deref().unwrap_or("upload")).await?;
     let name = query.name.clone().unwrap_or_else(|| files[0].name.clone());
     let parsed = off_thread(move || {
         let records = files
@@ -395,6 +397,8 @@ pub async fn upload_bridge_response(
     Query(query): Query<BridgeResponseQuery>,
     request: Request,
 ) -> Result<Response, ApiError> {
+    // The body first, as for records: errors then reach a client that is still sending.
+    let files = uploads(request, "deck.json").await?;
     let units = read_options(None, query.units.as_deref(), None)?.units;
     // Named by the request but not the tenant's: a bad request rather than a 404.
     require_owned(
@@ -423,7 +427,6 @@ pub async fn upload_bridge_response(
             Some((file, text))
         }
     };
-    let files = uploads(request, "deck.json").await?;
     if stored_table.is_some() && files.iter().any(|u| u.field == "nodes") {
         return Err(ApiError::BadRequest(
             "give the node table as `bridge=ID` or as a `nodes` part, not both".into(),
