@@ -13,3 +13,4 @@ pub mod measures;
 mod rng;
 pub mod service;
 pub mod sim;
+pub mod study;

@@ -1486,6 +1486,227 @@ fn the_readme_tour_works_with_a_key_an_at2_record_and_opensees_output(backend: B
     assert!(lateral > 1e-3 && lateral < 2.0, "{summary}");
 }
 
+fn the_papers_fig6_study_runs_in_one_call_and_adds_up(backend: Backend) {
+    let Some(db) = Db::new(backend) else { return };
+    let s = Server::start(&db, &[]);
+    let c = client();
+    let r = c
+        .post(s.url("/v1/studies"))
+        .json(&json!({"fields": ["example"], "paper": "fig6"}))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 202);
+    let location = r.headers()["location"].to_str().unwrap().to_owned();
+    let job: Value = r.json().unwrap();
+    assert_eq!(job["runs_total"], 3 * (16 + 91));
+    assert_eq!(job["kind"], "study");
+    let id = job["id"].as_str().unwrap().to_owned();
+    // Partial results are readable while it runs; at the end every run is there once.
+    let start = Instant::now();
+    let mut saw_partial = false;
+    loop {
+        let job = get_json(&c, &s, &location);
+        let done = job["runs_done"].as_i64().unwrap();
+        if job["state"] == "succeeded" {
+            break;
+        }
+        if done > 0 && done < 321 {
+            let page = get_json(&c, &s, format!("/v1/studies/{id}/runs?limit=5000"));
+            assert!(page["runs"].as_array().unwrap().len() as i64 >= done);
+            saw_partial = true;
+        }
+        assert!(start.elapsed() < Duration::from_secs(60), "{job}");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let _ = saw_partial; // depends on timing; the page above is checked when seen
+    let mut runs = Vec::new();
+    let mut after = -1;
+    loop {
+        let page = get_json(
+            &c,
+            &s,
+            format!("/v1/studies/{id}/runs?after={after}&limit=100"),
+        );
+        runs.extend(page["runs"].as_array().unwrap().iter().cloned());
+        match page["next_after"].as_i64() {
+            Some(a) => after = a,
+            None => break,
+        }
+    }
+    assert_eq!(runs.len(), 321);
+    assert!(runs.iter().enumerate().all(|(i, r)| r["run"] == i as i64));
+    // Spot checks against the library: the bus at 14 m/s from the entry, and the truck
+    // from node 23 at 20 m/s.
+    let field = example_field();
+    for (vehicle, origin, speed) in [
+        (Preset::Bus, Origin::ChainageM(0.0), 14.0),
+        (Preset::Truck, Origin::DeckNode(23), 20.0),
+    ] {
+        let direct = simulate(
+            &field,
+            &Scenario::new(VehicleParams::preset(vehicle), origin, speed),
+            &SolverOptions::default(),
+            None,
+        )
+        .unwrap()
+        .summary;
+        let chainage = match origin {
+            Origin::DeckNode(n) => quakedrive::example::example_chainages_m()[n - 1],
+            Origin::ChainageM(x) => x,
+        };
+        let run = runs
+            .iter()
+            .find(|r| {
+                r["vehicle"] == vehicle.name()
+                    && r["speed_m_s"] == speed
+                    && r["origin_chainage_m"] == chainage
+            })
+            .unwrap();
+        assert_eq!(run["summary"], serde_json::to_value(&direct).unwrap());
+    }
+    // Fig. 6: per vehicle one curve against speed (16 points) and one against the origin
+    // (the entry is both node 1 and the speed sweep's start: 91 points).
+    let speed = get_json(&c, &s, format!("/v1/studies/{id}/curves?axis=speed"));
+    let curves = speed["curves"].as_array().unwrap();
+    assert_eq!(curves.len(), 3, "{}", curves.len());
+    assert!(curves
+        .iter()
+        .all(|c| c["points"].as_array().unwrap().len() == 16));
+    let origin = get_json(&c, &s, format!("/v1/studies/{id}/curves?axis=origin"));
+    let curves = origin["curves"].as_array().unwrap();
+    assert_eq!(curves.len(), 3);
+    assert!(curves
+        .iter()
+        .all(|c| c["points"].as_array().unwrap().len() == 91));
+    let point = &curves[0]["points"][5];
+    assert!(
+        (point["margin_m"].as_f64().unwrap()
+            - (point["lane_limit_m"].as_f64().unwrap()
+                - point["max_lateral_displacement_m"].as_f64().unwrap()))
+        .abs()
+            < 1e-12
+    );
+    let r = c
+        .get(s.url(&format!("/v1/studies/{id}/curves?axis=time")))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 400);
+    let ranking = get_json(&c, &s, format!("/v1/studies/{id}/ranking"));
+    let ranked = ranking["ranking"].as_array().unwrap();
+    assert_eq!(ranked.len(), 321);
+    assert!(ranked
+        .windows(2)
+        .all(|w| w[0]["margin_m"].as_f64() <= w[1]["margin_m"].as_f64()));
+    // NDJSON: one run per line.
+    let text = c
+        .get(s.url(&format!("/v1/studies/{id}/runs?limit=10")))
+        .header("accept", "application/x-ndjson")
+        .send()
+        .unwrap()
+        .text()
+        .unwrap();
+    assert_eq!(text.lines().count(), 10);
+    assert!(text
+        .lines()
+        .all(|l| serde_json::from_str::<Value>(l).is_ok()));
+    // A simulation id is not a study.
+    let (_, sim) = submit(
+        &c,
+        &s,
+        &json!({"field": "example", "vehicles": [{"vehicle": "car", "speed_m_s": 1.0}]}),
+    );
+    let r = c
+        .get(s.url(&format!("/v1/studies/{}", sim["id"].as_str().unwrap())))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 404);
+}
+
+fn studies_scale_to_target_pgas_fit_fragility_and_cancel(backend: Backend) {
+    let Some(db) = Db::new(backend) else { return };
+    let s = Server::start(&db, &[]);
+    let c = client();
+    let body = json!({"sweeps": [{"vehicles": ["bus"], "speeds_m_s": [0.0, 20.0], "origins": {"nodes": [10, 30, 46, 60, 80]},
+                                  "pga": {"targets_m_s2": {"from": 1.0, "to": 13.0, "step": 2.0}}}],
+                      "duration_s": 15.0, "lane_width_m": 3.0});
+    let r = c.post(s.url("/v1/studies")).json(&body).send().unwrap();
+    assert_eq!(r.status().as_u16(), 202);
+    let job: Value = r.json().unwrap();
+    let id = job["id"].as_str().unwrap().to_owned();
+    let start = Instant::now();
+    while get_json(&c, &s, format!("/v1/studies/{id}"))["state"] != "succeeded" {
+        assert!(start.elapsed() < Duration::from_secs(60));
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let fragility = get_json(&c, &s, format!("/v1/studies/{id}/fragility"));
+    let f = &fragility["fragility"][0];
+    assert_eq!(f["vehicle"], "bus");
+    assert_eq!(f["runs"], 70);
+    let median = f["fit"]["Ok"]["median"].as_f64().unwrap();
+    assert!(median > 1.0 && median < 13.0, "{f}");
+    let pga = get_json(&c, &s, format!("/v1/studies/{id}/curves?axis=pga"));
+    assert_eq!(pga["curves"].as_array().unwrap().len(), 10);
+    assert!((pga["curves"][0]["points"][6]["x"].as_f64().unwrap() - 13.0).abs() < 1e-9);
+
+    // Bad studies name the problem.
+    for (bad, says) in [
+        (
+            json!({"sweeps": [{"vehicles": ["plane"]}]}),
+            "sweeps[0].vehicles[0]",
+        ),
+        (
+            json!({"fields": [{"ground_motion": "nope"}], "paper": "fig6"}),
+            "fields[0].ground_motion",
+        ),
+        (json!({"paper": "fig7"}), "fig7"),
+        (json!({"fields": []}), "fields"),
+    ] {
+        let r = c.post(s.url("/v1/studies")).json(&bad).send().unwrap();
+        assert_eq!(r.status().as_u16(), 400, "{bad}");
+        let problem: Value = r.json().unwrap();
+        assert!(
+            problem["detail"].as_str().unwrap().contains(says),
+            "{bad}: {problem}"
+        );
+    }
+
+    // A long study stops within a second of the cancel; its finished runs stay readable.
+    let long = json!({"sweeps": [{"vehicles": ["bus", "truck"], "speeds_m_s": {"from": 0.0, "to": 30.0, "step": 0.1}}]});
+    let job: Value = c
+        .post(s.url("/v1/studies"))
+        .json(&long)
+        .send()
+        .unwrap()
+        .json()
+        .unwrap();
+    let id = job["id"].as_str().unwrap().to_owned();
+    let start = Instant::now();
+    while get_json(&c, &s, format!("/v1/studies/{id}"))["runs_done"]
+        .as_i64()
+        .unwrap()
+        < 10
+    {
+        assert!(start.elapsed() < Duration::from_secs(30));
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let asked = Instant::now();
+    let r = c
+        .post(s.url(&format!("/v1/studies/{id}/cancel")))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 202);
+    let stopped = wait_for(&c, &s, &id, "cancelled", Duration::from_secs(5));
+    assert!(
+        asked.elapsed() < Duration::from_millis(1500),
+        "cancel took {:?}",
+        asked.elapsed()
+    );
+    let done = stopped["runs_done"].as_i64().unwrap();
+    assert!((10..602).contains(&done), "{stopped}");
+    let page = get_json(&c, &s, format!("/v1/studies/{id}/runs?limit=5000"));
+    assert_eq!(page["runs"].as_array().unwrap().len() as i64, done);
+}
+
 on_both_backends!(
     a_simulation_goes_from_submission_to_result,
     bad_requests_get_problem_documents,
@@ -1505,4 +1726,6 @@ on_both_backends!(
     bridges_hold_node_tables_that_deck_responses_reuse,
     custom_vehicles_are_stored_and_run_like_their_parameters,
     the_readme_tour_works_with_a_key_an_at2_record_and_opensees_output,
+    the_papers_fig6_study_runs_in_one_call_and_adds_up,
+    studies_scale_to_target_pgas_fit_fragility_and_cancel,
 );

@@ -20,7 +20,7 @@ use super::request::SimulationRequest;
 use super::store::InputTable;
 use super::store::{Job, JobState};
 use super::worker::{FieldError, Shared};
-use super::{bridges, uploads, vehicles};
+use super::{bridges, studies, uploads, vehicles};
 
 /// Settings the handlers need.
 #[derive(Debug, Clone)]
@@ -98,6 +98,13 @@ fn json_routes() -> OpenApiRouter<ApiState> {
         .routes(routes!(bridges::get_bridge))
         .routes(routes!(vehicles::list_vehicles, vehicles::create_vehicle))
         .routes(routes!(vehicles::get_vehicle, vehicles::delete_vehicle))
+        .routes(routes!(studies::submit_study))
+        .routes(routes!(studies::get_study))
+        .routes(routes!(studies::cancel_study))
+        .routes(routes!(studies::study_runs))
+        .routes(routes!(studies::study_curves))
+        .routes(routes!(studies::study_fragility))
+        .routes(routes!(studies::study_ranking))
 }
 
 /// The upload routes: records and deck responses, as large as the upload limit.
@@ -193,7 +200,7 @@ pub struct JobOut {
     links: serde_json::Value,
 }
 
-fn job_out(job: Job) -> JobOut {
+pub(super) fn job_out(job: Job) -> JobOut {
     let id = job.id.clone();
     let progress = if job.runs_total > 0 {
         job.runs_done as f64 / job.runs_total as f64
@@ -230,7 +237,7 @@ async fn submit(
     body: Result<Json<SimulationRequest>, JsonRejection>,
 ) -> Result<Response, ApiError> {
     let Json(mut request) = body.map_err(json_error)?;
-    check_inputs(&state, &request.field, &tenant).await?;
+    check_inputs(&state, &request.field, "field", &tenant).await?;
     vehicles::resolve_vehicles(&state, &tenant, &mut request).await?;
     let field = state
         .shared
@@ -257,7 +264,14 @@ async fn submit(
     let (job, created) = state
         .shared
         .store
-        .insert_job(&text, scenarios.len(), key, request.field.inputs(), &tenant)
+        .insert_job(
+            "simulation",
+            &text,
+            scenarios.len(),
+            key,
+            request.field.inputs().as_slice(),
+            &tenant,
+        )
         .await?;
     if created {
         state.shared.wake.notify_one();
@@ -281,35 +295,40 @@ pub fn json_error(e: JsonRejection) -> ApiError {
     }
 }
 
-/// The stored inputs a request names must be the tenant's (others' look absent).
-async fn check_inputs(
+/// The stored inputs a request names must be the tenant's (others' look absent); `at`
+/// names the field in the request (`field`, `fields[2]`).
+pub(super) async fn check_inputs(
     state: &ApiState,
     field: &super::request::FieldRef,
+    at: &str,
     tenant: &str,
 ) -> Result<(), ApiError> {
-    let (gm, br) = field.inputs();
-    for (table, id, what) in [
-        (
-            InputTable::GroundMotions,
-            gm,
-            "field.ground_motion: no ground motion",
-        ),
-        (
-            InputTable::BridgeResponses,
-            br,
-            "field.bridge_response: no bridge response",
-        ),
-    ] {
-        if let Some(id) = id {
-            if state.shared.store.owner(table, id).await?.as_deref() != Some(tenant) {
-                return Err(ApiError::BadRequest(format!("{what} {id}")));
-            }
+    let Some((gm, br)) = field.inputs() else {
+        return Ok(());
+    };
+    let owned = |table, id: &str| {
+        let store = state.shared.store.clone();
+        let (id, tenant) = (id.to_owned(), tenant.to_owned());
+        async move {
+            Ok::<_, ApiError>(store.owner(table, &id).await?.as_deref() == Some(tenant.as_str()))
+        }
+    };
+    if !owned(InputTable::GroundMotions, gm).await? {
+        return Err(ApiError::BadRequest(format!(
+            "{at}.ground_motion: no ground motion {gm}"
+        )));
+    }
+    if let Some(br) = br {
+        if !owned(InputTable::BridgeResponses, br).await? {
+            return Err(ApiError::BadRequest(format!(
+                "{at}.bridge_response: no bridge response {br}"
+            )));
         }
     }
     Ok(())
 }
 
-async fn find(state: &ApiState, id: &str, tenant: &str) -> Result<Job, ApiError> {
+pub(super) async fn find(state: &ApiState, id: &str, tenant: &str) -> Result<Job, ApiError> {
     state
         .shared
         .store

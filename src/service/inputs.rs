@@ -162,6 +162,8 @@ impl Store {
         }
         let users: i64 = sqlx::query_scalar(
             "SELECT (SELECT COUNT(*) FROM jobs WHERE ground_motion_id = $1 AND state IN ('queued', 'running'))
+                  + (SELECT COUNT(*) FROM job_inputs i JOIN jobs j ON j.id = i.job_id
+                     WHERE i.ground_motion_id = $1 AND j.state IN ('queued', 'running'))
                   + (SELECT COUNT(*) FROM bridge_responses WHERE ground_motion_id = $1)",
         )
         .bind(id)

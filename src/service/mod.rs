@@ -18,6 +18,7 @@ pub mod openapi;
 pub mod request;
 pub mod solver_pool;
 pub mod store;
+pub mod studies;
 pub mod uploads;
 pub mod vehicles;
 pub mod worker;

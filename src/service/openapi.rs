@@ -63,6 +63,7 @@ impl Modify for BearerKeys {
     components(schemas(Problem)),
     tags(
         (name = "simulations", description = "Simulation jobs: submit, follow, cancel, read results"),
+        (name = "studies", description = "Studies: many runs as one job (speed, origin and PGA sweeps, traffic snapshots), their curves, fragility and ranking"),
         (name = "ground-motions", description = "Earthquake records, with their intensity measures"),
         (name = "bridges", description = "Bridges (deck node tables) and their deck responses"),
         (name = "vehicles", description = "The paper's presets and your custom vehicles"),

@@ -36,28 +36,21 @@ pub enum FieldRef {
 }
 
 impl FieldRef {
-    /// The stored inputs it uses.
-    pub fn inputs(&self) -> (Option<&str>, Option<&str>) {
+    /// The stored inputs it uses: a ground motion and maybe a bridge response.
+    pub fn inputs(&self) -> Option<(&str, Option<&str>)> {
         match self {
-            FieldRef::Named(_) => (None, None),
+            FieldRef::Named(_) => None,
             FieldRef::Stored {
                 ground_motion,
                 bridge_response,
-            } => (Some(ground_motion), bridge_response.as_deref()),
+            } => Some((ground_motion, bridge_response.as_deref())),
         }
     }
 }
 
 /// A vehicle: a preset's name (`car`, `bus`, `truck`), the id or name of one of your
 /// vehicles (`POST /v1/vehicles`), or every parameter (as `GET /v1/vehicles` shows them).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(untagged)]
-pub enum VehicleSpec {
-    /// `"car"`, `"bus"`, `"truck"`, or one of your vehicles' id or name.
-    Preset(String),
-    /// Every parameter.
-    Custom(Box<VehicleParams>),
-}
+pub use crate::study::VehicleSpec;
 
 /// One vehicle run of a job.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]

@@ -53,6 +53,8 @@ impl JobState {
 pub struct Job {
     /// Its id.
     pub id: String,
+    /// `simulation` or `study`.
+    pub kind: String,
     /// Its state.
     pub state: JobState,
     /// The accepted request (JSON text).
@@ -156,6 +158,7 @@ pub struct Store {
 fn job_from_row(row: &AnyRow) -> Job {
     Job {
         id: row.get("id"),
+        kind: row.get("kind"),
         state: JobState::parse(row.get::<String, _>("state").as_str()),
         request: row.get("request"),
         created_at: row.get("created_at"),
@@ -268,10 +271,11 @@ impl Store {
     /// job instead (and `false`).
     pub async fn insert_job(
         &self,
+        kind: &str,
         request: &str,
         runs_total: usize,
         idempotency_key: Option<&str>,
-        inputs: (Option<&str>, Option<&str>),
+        inputs: &[(&str, Option<&str>)],
         tenant: &str,
     ) -> Result<(Job, bool), sqlx::Error> {
         // Keys are the client's: scoped to its tenant.
@@ -283,20 +287,36 @@ impl Store {
             }
         }
         let id = uuid::Uuid::new_v4().to_string();
+        let mut tx = self.pool.begin().await?;
+        let first = inputs.first();
         let inserted = sqlx::query(
-            "INSERT INTO jobs (id, state, request, idempotency_key, created_at, runs_total, ground_motion_id, bridge_response_id, tenant)
-             VALUES ($1, 'queued', $2, $3, $4, $5, $6, $7, $8) ON CONFLICT (idempotency_key) DO NOTHING",
+            "INSERT INTO jobs (id, state, request, idempotency_key, created_at, runs_total, ground_motion_id, bridge_response_id, tenant, kind)
+             VALUES ($1, 'queued', $2, $3, $4, $5, $6, $7, $8, $9) ON CONFLICT (idempotency_key) DO NOTHING",
         )
         .bind(&id)
         .bind(request)
         .bind(idempotency_key)
         .bind(now_rfc3339())
         .bind(runs_total as i64)
-        .bind(inputs.0)
-        .bind(inputs.1)
+        .bind(first.map(|i| i.0))
+        .bind(first.and_then(|i| i.1))
         .bind(tenant)
-        .execute(&self.pool)
+        .bind(kind)
+        .execute(&mut *tx)
         .await?;
+        if inserted.rows_affected() == 1 {
+            for (ground_motion, bridge_response) in inputs {
+                sqlx::query(
+                    "INSERT INTO job_inputs (job_id, ground_motion_id, bridge_response_id) VALUES ($1, $2, $3)",
+                )
+                .bind(&id)
+                .bind(*ground_motion)
+                .bind(*bridge_response)
+                .execute(&mut *tx)
+                .await?;
+            }
+        }
+        tx.commit().await?;
         if inserted.rows_affected() == 0 {
             // Lost a race with a retry carrying the same key: that one wins.
             let key = idempotency_key.unwrap_or_default();
@@ -426,6 +446,68 @@ impl Store {
             .execute(&mut *tx)
             .await?;
         tx.commit().await
+    }
+
+    /// The indices of the runs of `job_id` already stored (a study re-run after a crash
+    /// skips them).
+    pub async fn stored_runs(&self, job_id: &str) -> Result<Vec<i64>, sqlx::Error> {
+        sqlx::query_scalar("SELECT run_index FROM run_results WHERE job_id = $1")
+            .bind(job_id)
+            .fetch_all(&self.pool)
+            .await
+    }
+
+    /// Records a batch of finished runs of a study in one transaction (idempotent) and
+    /// sets its progress to the number of runs stored.
+    pub async fn put_runs(
+        &self,
+        job_id: &str,
+        runs: &[(usize, String)],
+    ) -> Result<(), sqlx::Error> {
+        let mut tx = self.pool.begin().await?;
+        if self.backend == Backend::Postgres {
+            // As in `put_run`: the job's final state is committed synchronously after.
+            sqlx::query("SET LOCAL synchronous_commit = off")
+                .execute(&mut *tx)
+                .await?;
+        }
+        for (index, summary) in runs {
+            sqlx::query(
+                "INSERT INTO run_results (job_id, run_index, summary) VALUES ($1, $2, $3)
+                 ON CONFLICT (job_id, run_index) DO UPDATE SET summary = excluded.summary",
+            )
+            .bind(job_id)
+            .bind(*index as i64)
+            .bind(summary)
+            .execute(&mut *tx)
+            .await?;
+        }
+        sqlx::query(
+            "UPDATE jobs SET runs_done = (SELECT COUNT(*) FROM run_results WHERE job_id = $1)
+             WHERE id = $1 AND state = 'running'",
+        )
+        .bind(job_id)
+        .execute(&mut *tx)
+        .await?;
+        tx.commit().await
+    }
+
+    /// Stored runs of a job with an index above `after`, at most `limit`, in index order.
+    pub async fn runs_page(
+        &self,
+        job_id: &str,
+        after: i64,
+        limit: i64,
+    ) -> Result<Vec<(i64, String)>, sqlx::Error> {
+        sqlx::query_as(
+            "SELECT run_index, summary FROM run_results WHERE job_id = $1 AND run_index > $2
+             ORDER BY run_index LIMIT $3",
+        )
+        .bind(job_id)
+        .bind(after)
+        .bind(limit)
+        .fetch_all(&self.pool)
+        .await
     }
 
     /// The kept time histories of one run: channel names and columns (time first).

@@ -142,8 +142,11 @@ pub async fn worker(
 async fn run_job(shared: &Arc<Shared>, job: Job, mut shutdown: watch::Receiver<bool>) {
     let id = job.id.clone();
     let started = std::time::Instant::now();
-    tracing::info!(job = %id, attempt = job.attempts, "job started");
+    tracing::info!(job = %id, attempt = job.attempts, kind = %job.kind, "job started");
     let _ = shared.changes.send(id.clone());
+    if job.kind == "study" {
+        return super::studies::run_study(shared, job, shutdown, started).await;
+    }
     let request: SimulationRequest = match serde_json::from_str(&job.request) {
         Ok(r) => r,
         Err(e) => {
@@ -173,25 +176,7 @@ async fn run_job(shared: &Arc<Shared>, job: Job, mut shutdown: watch::Receiver<b
             return;
         }
     };
-    let stop = Arc::new(AtomicBool::new(false));
-    // Cancellation and shutdown reach the running job through one flag, checked
-    // every few thousand steps: well within a second.
-    let watcher = {
-        let (store, stop, id) = (shared.store.clone(), stop.clone(), id.clone());
-        let mut shutdown = shutdown.clone();
-        tokio::spawn(async move {
-            loop {
-                tokio::select! {
-                    _ = tokio::time::sleep(Duration::from_millis(200)) => {}
-                    _ = shutdown.changed() => {}
-                }
-                if *shutdown.borrow() || store.cancel_requested(&id).await.unwrap_or(false) {
-                    stop.store(true, Ordering::SeqCst);
-                    return;
-                }
-            }
-        })
-    };
+    let (stop, watcher) = stop_watcher(shared, &id, &shutdown);
     let mut outcome = Ok(());
     for (index, scenario) in scenarios.into_iter().enumerate() {
         let (field, stop_flag, history) = (field.clone(), stop.clone(), history.clone());
@@ -228,29 +213,67 @@ async fn run_job(shared: &Arc<Shared>, job: Job, mut shutdown: watch::Receiver<b
         }
     }
     watcher.abort();
+    end_job(shared, &id, outcome, &mut shutdown, started).await;
+}
+
+/// A flag that turns true when the client cancels job `id` or the shutdown's grace
+/// period ends, and the task watching for both (abort it when the job ends).
+/// Cancellation is polled every 200 ms, so it reaches a running job within a second.
+pub(super) fn stop_watcher(
+    shared: &Arc<Shared>,
+    id: &str,
+    shutdown: &watch::Receiver<bool>,
+) -> (Arc<AtomicBool>, tokio::task::JoinHandle<()>) {
+    let stop = Arc::new(AtomicBool::new(false));
+    let (store, flag, id) = (shared.store.clone(), stop.clone(), id.to_owned());
+    let mut shutdown = shutdown.clone();
+    let watcher = tokio::spawn(async move {
+        loop {
+            tokio::select! {
+                _ = tokio::time::sleep(Duration::from_millis(200)) => {}
+                _ = shutdown.changed() => {}
+            }
+            if *shutdown.borrow() || store.cancel_requested(&id).await.unwrap_or(false) {
+                flag.store(true, Ordering::SeqCst);
+                return;
+            }
+        }
+    });
+    (stop, watcher)
+}
+
+/// Records how a job ended: `Ok` succeeded, `Err("")` stopped (cancelled, or queued again
+/// when the shutdown interrupted it), `Err(e)` failed with `e`.
+pub(super) async fn end_job(
+    shared: &Arc<Shared>,
+    id: &str,
+    outcome: Result<(), String>,
+    shutdown: &mut watch::Receiver<bool>,
+    started: std::time::Instant,
+) {
     let result = match outcome {
-        Ok(()) => shared.store.finish(&id, JobState::Succeeded, None).await,
+        Ok(()) => shared.store.finish(id, JobState::Succeeded, None).await,
         Err(e) if e.is_empty() => {
             if *shutdown.borrow_and_update() {
                 // Put it back: the next start runs it again (results are rewritten).
                 tracing::info!(job = %id, "shutting down: job re-queued");
-                shared.store.finish(&id, JobState::Queued, None).await
+                shared.store.finish(id, JobState::Queued, None).await
             } else {
                 tracing::info!(job = %id, "job cancelled");
-                shared.store.finish(&id, JobState::Cancelled, None).await
+                shared.store.finish(id, JobState::Cancelled, None).await
             }
         }
-        Err(e) => shared.store.finish(&id, JobState::Failed, Some(&e)).await,
+        Err(e) => shared.store.finish(id, JobState::Failed, Some(&e)).await,
     };
     if let Err(e) = result {
         tracing::error!(job = %id, error = %e, "recording the end of a job failed");
     }
     shared.metrics.job_ended(started.elapsed());
-    let _ = shared.changes.send(id.clone());
+    let _ = shared.changes.send(id.to_owned());
     tracing::info!(job = %id, "job ended");
 }
 
-async fn fail(shared: &Arc<Shared>, id: &str, error: &str) {
+pub(super) async fn fail(shared: &Arc<Shared>, id: &str, error: &str) {
     tracing::warn!(job = %id, error, "job failed");
     if let Err(e) = shared.store.finish(id, JobState::Failed, Some(error)).await {
         tracing::error!(job = %id, error = %e, "recording a failure failed");

@@ -45,6 +45,8 @@ struct Constants {
     dt_s: f64,
     n_steps: usize,
     start_time_s: f64,
+    /// Factor on the sampled excitation (1 unless scaled to a target PGA).
+    excitation_scale: f64,
     origin_chainage_m: f64,
     travel_sign: f64,
     /// Lateral position of the lane centre on the deck, +Y [m].
@@ -262,7 +264,7 @@ impl<'a> Simulation<'a> {
 
         let (pga_t, pga) = field.ground().peak();
         let ground_pga = Peak {
-            value: pga,
+            value: pga * scenario.excitation_scale,
             time_s: pga_t,
         };
         let window = match scenario.window {
@@ -274,6 +276,7 @@ impl<'a> Simulation<'a> {
             dt_s: dt,
             n_steps,
             start_time_s: scenario.start_time_s,
+            excitation_scale: scenario.excitation_scale,
             origin_chainage_m,
             travel_sign: scenario.travel.sign(),
             lane_offset_m: scenario.lane_offset_m,
@@ -341,7 +344,10 @@ impl<'a> Simulation<'a> {
     fn initialise(&mut self) {
         let t = self.k.start_time_s;
         let (x_cg, x_front, x_rear) = self.chainages(self.state.along_m, self.state.heading_rad);
-        let [cg, front, rear] = self.field.sample_points([x_cg, x_front, x_rear], t);
+        let [cg, front, rear] = self
+            .field
+            .sample_points([x_cg, x_front, x_rear], t)
+            .map(|p| p.map(|a| a * self.k.excitation_scale));
         let s = self.k.travel_sign;
         self.state.road_accel_lane = [s * cg[0], s * cg[1]];
         self.state.road_accel_wheel_z = self.wheel_vertical_accel(front, rear);
@@ -428,11 +434,14 @@ impl<'a> Simulation<'a> {
             x_cg + s * k.cg_to_front_m * cos_h,
             x_cg - s * k.cg_to_rear_m * cos_h,
         );
-        let [cg, front, rear] = self.field.sample_points_hinted(
-            [x_cg, x_front, x_rear],
-            t_next,
-            &mut self.state.deck_intervals,
-        );
+        let [cg, front, rear] = self
+            .field
+            .sample_points_hinted(
+                [x_cg, x_front, x_rear],
+                t_next,
+                &mut self.state.deck_intervals,
+            )
+            .map(|p| p.map(|a| a * k.excitation_scale));
         let felt = [cg[0], cg[1], cg[2]];
         let z_wheel = self.wheel_vertical_accel(front, rear);
         let k = &self.k;

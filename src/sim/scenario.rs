@@ -85,6 +85,15 @@ pub struct Scenario {
     pub duration_s: Option<f64>,
     /// Window of the headline measure.
     pub window: SummaryWindow,
+    /// Factor on every acceleration of the excitation (ground and deck), default 1: how a
+    /// record is scaled to a target PGA. Scaling the deck response with the ground motion
+    /// assumes a linear bridge.
+    #[serde(default = "unit_scale")]
+    pub excitation_scale: f64,
+}
+
+fn unit_scale() -> f64 {
+    1.0
 }
 
 impl Scenario {
@@ -100,6 +109,7 @@ impl Scenario {
             start_time_s: 0.0,
             duration_s: None,
             window: SummaryWindow::default(),
+            excitation_scale: 1.0,
         }
     }
 
@@ -117,6 +127,14 @@ impl Scenario {
         }
         finite("scenario.lane_offset_m", self.lane_offset_m)?;
         finite("scenario.start_time_s", self.start_time_s)?;
+        let scale = self.excitation_scale;
+        if !(scale.is_finite() && (0.0..=100.0).contains(&scale)) {
+            return Err(SimError::invalid(
+                "scenario.excitation_scale",
+                scale,
+                "a factor in [0, 100]",
+            ));
+        }
         if let Some(d) = self.duration_s {
             positive("scenario.duration_s", d)?;
         }

@@ -1,0 +1,551 @@
+//! Studies as jobs: `POST /v1/studies` queues many runs over one or more fields (the
+//! earthquakes); a worker runs them in parallel on every solver thread, storing results
+//! in batches as they finish, so partial results are readable while it runs; a study
+//! interrupted by a crash resumes with the runs it has not stored. Aggregates (curves,
+//! fragility, ranking) are computed from the stored summaries on request.
+
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+use axum::extract::{Path, Query, State};
+use axum::http::{header, StatusCode};
+use axum::response::{IntoResponse, Response};
+use axum::Json;
+use serde::{Deserialize, Serialize};
+use serde_json::json;
+use tokio::sync::watch;
+
+use super::api::{check_inputs, find, job_out, json_error, ApiState, JobOut};
+use super::auth::Tenant;
+use super::error::ApiError;
+use super::request::FieldRef;
+use super::store::{Job, JobState};
+use super::worker::{end_job, fail, stop_watcher, FieldError, Shared};
+use crate::sim::{ExcitationField, RiskSummary, SolverOptions};
+use crate::study::{self, Axis, RunMeasures, StudyRun, StudySpec, VehicleSpec};
+
+/// A study as submitted.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+#[schema(example = json!({"fields": ["example"], "paper": "fig6"}))]
+pub struct StudyRequest {
+    /// The excitation fields (earthquakes), as a simulation's `field` (default: the
+    /// bundled example). Sweeps and runs refer to them by index.
+    #[serde(default = "example_only")]
+    #[schema(value_type = Vec<Object>)]
+    pub fields: Vec<FieldRef>,
+    /// Solver settings (default: time step 0.0025 s).
+    #[serde(default)]
+    #[schema(value_type = Option<Object>)]
+    pub solver: Option<SolverOptions>,
+    /// The study: `paper` (`fig6`, `speed_sweep`, `origin_sweep`), `paper_vehicles`,
+    /// `sweeps` (products of `vehicles`, `speeds_m_s`, `origins`, `travels`,
+    /// `lane_offsets_m`, `fields`, `pga`), `runs` (a traffic snapshot), `lane_width_m`,
+    /// `window`, `duration_s`; docs/studies.md.
+    #[serde(flatten)]
+    #[schema(value_type = Object)]
+    pub spec: StudySpec,
+}
+
+fn example_only() -> Vec<FieldRef> {
+    vec![FieldRef::Named(super::request::NamedField::Example)]
+}
+
+/// The fields of a study, from the cache or the store.
+async fn fields(shared: &Shared, refs: &[FieldRef]) -> Result<Vec<Arc<ExcitationField>>, String> {
+    let mut out = Vec::with_capacity(refs.len());
+    for (i, r) in refs.iter().enumerate() {
+        out.push(shared.field(r).await.map_err(|e| match e {
+            FieldError::Client(m) => format!("fields[{i}]: {}", m.trim_start_matches("field.")),
+            FieldError::Store(e) => format!("store: {e}"),
+        })?);
+    }
+    Ok(out)
+}
+
+/// The runs of a stored or submitted study.
+fn expand(
+    request: &StudyRequest,
+    fields: &[Arc<ExcitationField>],
+) -> Result<Vec<StudyRun>, String> {
+    let refs: Vec<&ExcitationField> = fields.iter().map(|f| f.as_ref()).collect();
+    request
+        .solver
+        .unwrap_or_default()
+        .validate()
+        .map_err(|e| format!("solver: {e}"))?;
+    request.spec.expand(&refs)
+}
+
+/// Custom vehicles named in the sweeps and runs become their parameters (as for a
+/// simulation); the error names where.
+async fn resolve_vehicles(
+    state: &ApiState,
+    tenant: &str,
+    spec: &mut StudySpec,
+) -> Result<(), ApiError> {
+    let mut lists: Vec<(String, &mut VehicleSpec)> = Vec::new();
+    if let Some(v) = spec.paper_vehicles.as_mut() {
+        for (j, v) in v.iter_mut().enumerate() {
+            lists.push((format!("paper_vehicles[{j}]"), v));
+        }
+    }
+    for (i, sweep) in spec.sweeps.iter_mut().enumerate() {
+        for (j, v) in sweep.vehicles.iter_mut().flatten().enumerate() {
+            lists.push((format!("sweeps[{i}].vehicles[{j}]"), v));
+        }
+    }
+    for (i, run) in spec.runs.iter_mut().enumerate() {
+        lists.push((format!("runs[{i}].vehicle"), &mut run.vehicle));
+    }
+    for (at, vehicle) in lists {
+        if let VehicleSpec::Preset(name) = vehicle {
+            if crate::sim::Preset::from_name(name).is_none() {
+                let stored = state.shared.store.vehicle(tenant, name).await?.ok_or_else(|| {
+                    ApiError::BadRequest(format!(
+                        "{at}: `{name}` is neither a preset (car, bus, truck) nor one of your vehicles"
+                    ))
+                })?;
+                *vehicle = VehicleSpec::Custom(Box::new(stored.params));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// `POST /v1/studies`: checked, expanded (to count the runs), stored, queued.
+#[utoipa::path(post, path = "/v1/studies", tag = "studies",
+    params(("Idempotency-Key" = Option<String>, Header, description = "As for simulations: a retry with the same key returns the first study")),
+    request_body = StudyRequest,
+    responses(
+        (status = 202, description = "Accepted and queued; `Location` names it; `runs_total` counts its runs", body = JobOut),
+        (status = 200, description = "A study with this Idempotency-Key exists: that study", body = JobOut),
+        (status = 400, description = "A field of the study is wrong; the problem names it (`sweeps[0].speeds_m_s ...`)", body = super::openapi::Problem, content_type = "application/problem+json"),
+        (status = 503, description = "The queue is full; retry after `Retry-After` seconds", body = super::openapi::Problem, content_type = "application/problem+json"),
+    ))]
+pub async fn submit_study(
+    State(state): State<ApiState>,
+    Tenant(tenant): Tenant,
+    headers: axum::http::HeaderMap,
+    body: Result<Json<StudyRequest>, axum::extract::rejection::JsonRejection>,
+) -> Result<Response, ApiError> {
+    let Json(mut request) = body.map_err(json_error)?;
+    if request.fields.is_empty() || request.fields.len() > 100 {
+        return Err(ApiError::BadRequest("fields: give 1 to 100 fields".into()));
+    }
+    for (i, f) in request.fields.iter().enumerate() {
+        check_inputs(&state, f, &format!("fields[{i}]"), &tenant).await?;
+    }
+    resolve_vehicles(&state, &tenant, &mut request.spec).await?;
+    let fields = fields(&state.shared, &request.fields)
+        .await
+        .map_err(ApiError::BadRequest)?;
+    let runs = expand(&request, &fields).map_err(ApiError::BadRequest)?;
+    let key = headers
+        .get("idempotency-key")
+        .map(|v| {
+            v.to_str()
+                .map_err(|_| ApiError::BadRequest("Idempotency-Key: not visible ASCII".into()))
+        })
+        .transpose()?;
+    let queued = state.shared.store.queued_count().await?;
+    if queued >= state.queue_depth {
+        return Err(ApiError::QueueFull(queued));
+    }
+    let text = serde_json::to_string(&request).map_err(|e| ApiError::Internal(e.to_string()))?;
+    let inputs: Vec<(&str, Option<&str>)> =
+        request.fields.iter().filter_map(FieldRef::inputs).collect();
+    let (job, created) = state
+        .shared
+        .store
+        .insert_job("study", &text, runs.len(), key, &inputs, &tenant)
+        .await?;
+    if created {
+        state.shared.wake.notify_one();
+    }
+    let location = format!("/v1/studies/{}", job.id);
+    let code = if created {
+        StatusCode::ACCEPTED
+    } else {
+        StatusCode::OK
+    };
+    Ok((code, [(header::LOCATION, location)], Json(job_out(job))).into_response())
+}
+
+/// Runs a claimed study: every run not yet stored, in parallel on the solver threads,
+/// results stored in batches of up to 256 or every 250 ms.
+pub(super) async fn run_study(
+    shared: &Arc<Shared>,
+    job: Job,
+    mut shutdown: watch::Receiver<bool>,
+    started: std::time::Instant,
+) {
+    let id = job.id.clone();
+    let request: StudyRequest = match serde_json::from_str(&job.request) {
+        Ok(r) => r,
+        Err(e) => return fail(shared, &id, &format!("stored study unreadable: {e}")).await,
+    };
+    let fields = match fields(shared, &request.fields).await {
+        Ok(f) => f,
+        Err(e) => return fail(shared, &id, &e).await,
+    };
+    let runs = match expand(&request, &fields) {
+        Ok(r) => Arc::new(r),
+        Err(e) => return fail(shared, &id, &e).await,
+    };
+    let stored: std::collections::HashSet<i64> = match shared.store.stored_runs(&id).await {
+        Ok(s) => s.into_iter().collect(),
+        Err(e) => return fail(shared, &id, &format!("store: {e}")).await,
+    };
+    let todo: Vec<usize> = (0..runs.len())
+        .filter(|i| !stored.contains(&(*i as i64)))
+        .collect();
+    let (stop, watcher) = stop_watcher(shared, &id, &shutdown);
+    let (tx, mut rx) = tokio::sync::mpsc::unbounded_channel::<(usize, String)>();
+    let failure: Arc<Mutex<Option<String>>> = Arc::default();
+    let options = request.solver.unwrap_or_default();
+    let compute = {
+        let (runs, fields, stop, failure) =
+            (runs.clone(), fields.clone(), stop.clone(), failure.clone());
+        shared.solver.run(move || {
+            let refs: Vec<&ExcitationField> = fields.iter().map(|f| f.as_ref()).collect();
+            study::run_all(
+                &refs,
+                &runs,
+                &todo,
+                &options,
+                &stop,
+                &|i, result| match result {
+                    Ok(summary) => {
+                        let text = serde_json::to_string(&summary).unwrap_or_default();
+                        let _ = tx.send((i, text));
+                    }
+                    Err(e) => {
+                        // One bad run fails the study: stop the others.
+                        let mut f = failure.lock().unwrap_or_else(|p| p.into_inner());
+                        f.get_or_insert_with(|| format!("run {i}: {e}"));
+                        stop.store(true, std::sync::atomic::Ordering::SeqCst);
+                    }
+                },
+            );
+        })
+    };
+    // Store results as they come, in batches; the channel closes when the runs end.
+    let writer = async {
+        let mut batch = Vec::new();
+        let mut error = None;
+        loop {
+            let flush = tokio::select! {
+                item = rx.recv() => match item {
+                    Some(item) => { batch.push(item); batch.len() >= 256 }
+                    None => true,
+                },
+                _ = tokio::time::sleep(Duration::from_millis(250)) => true,
+            };
+            if flush && !batch.is_empty() {
+                if let Err(e) = shared.store.put_runs(&id, &batch).await {
+                    error.get_or_insert(format!("storing runs: {e}"));
+                }
+                batch.clear();
+                let _ = shared.changes.send(id.clone());
+            }
+            if rx.is_closed() && rx.is_empty() && batch.is_empty() {
+                break;
+            }
+        }
+        error
+    };
+    let (computed, store_error) = tokio::join!(compute, writer);
+    watcher.abort();
+    let failure = failure.lock().map(|f| f.clone()).unwrap_or_default();
+    let outcome = if computed.is_none() {
+        Err("a run panicked (a bug: the log has the cause)".to_owned())
+    } else if let Some(e) = store_error.or(failure) {
+        Err(e)
+    } else if stop.load(std::sync::atomic::Ordering::SeqCst) {
+        Err(String::new())
+    } else {
+        Ok(())
+    };
+    end_job(shared, &id, outcome, &mut shutdown, started).await;
+}
+
+/// A study of the tenant, with its request and runs (expanded again from the stored
+/// request: deterministic).
+async fn study_of(
+    state: &ApiState,
+    id: &str,
+    tenant: &str,
+) -> Result<(Job, StudyRequest, Vec<StudyRun>), ApiError> {
+    let job = find(state, id, tenant).await?;
+    if job.kind != "study" {
+        return Err(ApiError::NotFound(format!(
+            "no study {id} ({id} is a simulation)"
+        )));
+    }
+    let request: StudyRequest =
+        serde_json::from_str(&job.request).map_err(|e| ApiError::Internal(e.to_string()))?;
+    let fields = fields(&state.shared, &request.fields)
+        .await
+        .map_err(ApiError::Conflict)?;
+    let runs = expand(&request, &fields).map_err(ApiError::Internal)?;
+    Ok((job, request, runs))
+}
+
+/// The measures of every stored run.
+async fn measures(
+    state: &ApiState,
+    job: &Job,
+    request: &StudyRequest,
+    runs: &[StudyRun],
+) -> Result<Vec<(usize, RunMeasures)>, ApiError> {
+    let lane = request.spec.lane_width_m();
+    let mut out = Vec::new();
+    let mut after = -1;
+    loop {
+        let page = state.shared.store.runs_page(&job.id, after, 5000).await?;
+        let Some(last) = page.last() else { break };
+        after = last.0;
+        for (i, text) in &page {
+            let summary: RiskSummary =
+                serde_json::from_str(text).map_err(|e| ApiError::Internal(e.to_string()))?;
+            let i = *i as usize;
+            if let Some(run) = runs.get(i) {
+                out.push((
+                    i,
+                    RunMeasures::new(i, &summary, run.scenario.vehicle.width_m, lane),
+                ));
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// `GET /v1/studies/{id}`.
+#[utoipa::path(get, path = "/v1/studies/{id}", tag = "studies",
+    params(("id" = String, Path, description = "The study's id")),
+    responses(
+        (status = 200, description = "The study's state and progress (runs done / total)", body = JobOut),
+        (status = 404, description = "No such study", body = super::openapi::Problem, content_type = "application/problem+json"),
+    ))]
+pub async fn get_study(
+    State(state): State<ApiState>,
+    Tenant(tenant): Tenant,
+    Path(id): Path<String>,
+) -> Result<Json<JobOut>, ApiError> {
+    let job = find(&state, &id, &tenant).await?;
+    if job.kind != "study" {
+        return Err(ApiError::NotFound(format!("no study {id}")));
+    }
+    Ok(Json(job_out(job)))
+}
+
+/// Query of the runs of a study.
+#[derive(Debug, Deserialize, utoipa::IntoParams)]
+#[serde(deny_unknown_fields)]
+#[into_params(parameter_in = Query)]
+pub struct RunsQuery {
+    /// Runs with an index above this (the cursor: the last index of the previous page;
+    /// default: from the first).
+    after: Option<i64>,
+    /// At most this many (1 to 5000, default 500).
+    limit: Option<i64>,
+}
+
+/// `GET /v1/studies/{id}/runs`: the finished runs, paged, while the study runs and after.
+#[utoipa::path(get, path = "/v1/studies/{id}/runs", tag = "studies",
+    params(("id" = String, Path, description = "The study's id"), RunsQuery),
+    responses(
+        (status = 200, description = "A page of finished runs in index order: each run's coordinates (field, vehicle, speed, origin, lane, travel, PGA), its measures and its risk summary; `next_after` is the next page's cursor (null on the last page so far). With `Accept: application/x-ndjson`, one run per line", body = Object,
+            example = json!({"runs": [{"run": 0, "field": 0, "vehicle": "car", "speed_m_s": 0.0, "origin_chainage_m": 0.0, "pga_m_s2": 3.4, "measures": {"max_lateral_displacement_m": 0.02, "margin_m": 0.58}, "summary": {}}], "next_after": 0})),
+        (status = 404, description = "No such study", body = super::openapi::Problem, content_type = "application/problem+json"),
+    ))]
+pub async fn study_runs(
+    State(state): State<ApiState>,
+    Tenant(tenant): Tenant,
+    Path(id): Path<String>,
+    Query(q): Query<RunsQuery>,
+    headers: axum::http::HeaderMap,
+) -> Result<Response, ApiError> {
+    let limit = q.limit.unwrap_or(500);
+    if !(1..=5000).contains(&limit) {
+        return Err(ApiError::BadRequest(format!(
+            "limit = {limit}: give 1 to 5000"
+        )));
+    }
+    let (_, request, runs) = study_of(&state, &id, &tenant).await?;
+    let page = state
+        .shared
+        .store
+        .runs_page(&id, q.after.unwrap_or(-1), limit)
+        .await?;
+    let lane = request.spec.lane_width_m();
+    let mut items = Vec::with_capacity(page.len());
+    for (i, text) in &page {
+        let summary: RiskSummary =
+            serde_json::from_str(text).map_err(|e| ApiError::Internal(e.to_string()))?;
+        let Some(run) = runs.get(*i as usize) else {
+            continue;
+        };
+        let s = &run.scenario;
+        items.push(json!({
+            "run": i, "field": run.field, "vehicle": s.vehicle.name, "speed_m_s": s.speed_m_s,
+            "origin_chainage_m": run.origin_chainage_m, "lane_offset_m": s.lane_offset_m,
+            "travel": s.travel, "pga_m_s2": run.pga_m_s2, "excitation_scale": s.excitation_scale,
+            "measures": RunMeasures::new(*i as usize, &summary, s.vehicle.width_m, lane),
+            "summary": summary,
+        }));
+    }
+    let ndjson = headers
+        .get(header::ACCEPT)
+        .and_then(|v| v.to_str().ok())
+        .is_some_and(|v| v.contains("application/x-ndjson"));
+    if ndjson {
+        let mut text = String::new();
+        for item in &items {
+            text.push_str(&item.to_string());
+            text.push('\n');
+        }
+        return Ok(([(header::CONTENT_TYPE, "application/x-ndjson")], text).into_response());
+    }
+    let next = (page.len() as i64 == limit)
+        .then(|| page.last().map(|p| p.0))
+        .flatten();
+    Ok(Json(json!({"runs": items, "next_after": next})).into_response())
+}
+
+/// Query of the curves of a study.
+#[derive(Debug, Deserialize, utoipa::IntoParams)]
+#[serde(deny_unknown_fields)]
+#[into_params(parameter_in = Query)]
+pub struct CurvesQuery {
+    /// `speed` (the paper's Fig. 6a), `origin` (Fig. 6b, and the risk map along the
+    /// bridge) or `pga`.
+    axis: String,
+}
+
+/// `GET /v1/studies/{id}/curves?axis=speed|origin|pga`.
+#[utoipa::path(get, path = "/v1/studies/{id}/curves", tag = "studies",
+    params(("id" = String, Path, description = "The study's id"), CurvesQuery),
+    responses(
+        (status = 200, description = "Every curve along the axis among the finished runs: per vehicle, field, direction, lane and the other coordinates, points with the measures (max lateral displacement, sliding onset, lift-off, load-transfer ratio, lane limit, margin)", body = Object,
+            example = json!({"curves": [{"axis": "speed_m_s", "vehicle": "car", "field": 0, "origin_chainage_m": 0.0, "points": [{"x": 0.0, "max_lateral_displacement_m": 0.01, "margin_m": 0.59}]}]})),
+        (status = 400, description = "An unknown axis", body = super::openapi::Problem, content_type = "application/problem+json"),
+        (status = 404, description = "No such study", body = super::openapi::Problem, content_type = "application/problem+json"),
+    ))]
+pub async fn study_curves(
+    State(state): State<ApiState>,
+    Tenant(tenant): Tenant,
+    Path(id): Path<String>,
+    Query(q): Query<CurvesQuery>,
+) -> Result<Response, ApiError> {
+    let axis = match q.axis.as_str() {
+        "speed" => Axis::SpeedMS,
+        "origin" => Axis::OriginChainageM,
+        "pga" => Axis::PgaMS2,
+        other => {
+            return Err(ApiError::BadRequest(format!(
+                "axis: `{other}` is not speed, origin or pga"
+            )))
+        }
+    };
+    let (job, request, runs) = study_of(&state, &id, &tenant).await?;
+    let done = measures(&state, &job, &request, &runs).await?;
+    let curves = study::curves(&runs, &done, axis);
+    Ok(Json(json!({"state": job.state, "runs_done": done.len(), "runs_total": runs.len(), "curves": curves})).into_response())
+}
+
+/// `GET /v1/studies/{id}/fragility`.
+#[utoipa::path(get, path = "/v1/studies/{id}/fragility", tag = "studies",
+    params(("id" = String, Path, description = "The study's id")),
+    responses(
+        (status = 200, description = "Per vehicle and field, over the finished runs at two or more PGA levels: the lognormal fragility of leaving the lane fitted by maximum likelihood (median [m/s2], dispersion), or why no fit exists, and the observed fraction at each level", body = Object,
+            example = json!({"fragility": [{"vehicle": "bus", "field": 0, "runs": 70, "exceeded": 31, "fit": {"Ok": {"median": 6.1, "dispersion": 0.42, "log_likelihood": -30.2}}, "observed": [[1.0, 0.0, 10]]}]})),
+        (status = 404, description = "No such study", body = super::openapi::Problem, content_type = "application/problem+json"),
+    ))]
+pub async fn study_fragility(
+    State(state): State<ApiState>,
+    Tenant(tenant): Tenant,
+    Path(id): Path<String>,
+) -> Result<Response, ApiError> {
+    let (job, request, runs) = study_of(&state, &id, &tenant).await?;
+    let done = measures(&state, &job, &request, &runs).await?;
+    let curves = study::fragility_curves(&runs, &done);
+    Ok(
+        Json(json!({"state": job.state, "runs_done": done.len(), "fragility": curves}))
+            .into_response(),
+    )
+}
+
+/// `GET /v1/studies/{id}/ranking`: a traffic snapshot's answer.
+#[utoipa::path(get, path = "/v1/studies/{id}/ranking", tag = "studies",
+    params(("id" = String, Path, description = "The study's id")),
+    responses(
+        (status = 200, description = "The finished runs by risk, smallest margin to the lane limit first, and those that exceed it", body = Object,
+            example = json!({"ranking": [{"run": 3, "vehicle": "bus", "origin_chainage_m": 410.0, "speed_m_s": 22.0, "margin_m": -0.12, "exceeds_lane": true}], "exceeding": [3]})),
+        (status = 404, description = "No such study", body = super::openapi::Problem, content_type = "application/problem+json"),
+    ))]
+pub async fn study_ranking(
+    State(state): State<ApiState>,
+    Tenant(tenant): Tenant,
+    Path(id): Path<String>,
+) -> Result<Response, ApiError> {
+    let (job, request, runs) = study_of(&state, &id, &tenant).await?;
+    let done = measures(&state, &job, &request, &runs).await?;
+    let ranked: Vec<serde_json::Value> = study::ranking(&done)
+        .into_iter()
+        .map(|m| {
+            let r = &runs[m.run];
+            let mut v = serde_json::to_value(&m).unwrap_or_default();
+            if let Some(o) = v.as_object_mut() {
+                o.insert("vehicle".into(), json!(r.scenario.vehicle.name));
+                o.insert("field".into(), json!(r.field));
+                o.insert("origin_chainage_m".into(), json!(r.origin_chainage_m));
+                o.insert("speed_m_s".into(), json!(r.scenario.speed_m_s));
+                o.insert("lane_offset_m".into(), json!(r.scenario.lane_offset_m));
+                o.insert("travel".into(), json!(r.scenario.travel));
+            }
+            v
+        })
+        .collect();
+    let exceeding: Vec<usize> = study::ranking(&done)
+        .iter()
+        .filter(|m| m.exceeds_lane)
+        .map(|m| m.run)
+        .collect();
+    Ok(
+        Json(json!({"state": job.state, "ranking": ranked, "exceeding": exceeding}))
+            .into_response(),
+    )
+}
+
+/// `POST /v1/studies/{id}/cancel`: as for simulations, within a second.
+#[utoipa::path(post, path = "/v1/studies/{id}/cancel", tag = "studies",
+    params(("id" = String, Path, description = "The study's id")),
+    responses(
+        (status = 202, description = "Cancellation asked; finished runs stay readable", body = JobOut),
+        (status = 404, description = "No such study", body = super::openapi::Problem, content_type = "application/problem+json"),
+        (status = 409, description = "The study has already ended", body = super::openapi::Problem, content_type = "application/problem+json"),
+    ))]
+pub async fn cancel_study(
+    State(state): State<ApiState>,
+    Tenant(tenant): Tenant,
+    Path(id): Path<String>,
+) -> Result<Response, ApiError> {
+    let job = find(&state, &id, &tenant).await?;
+    if job.kind != "study" {
+        return Err(ApiError::NotFound(format!("no study {id}")));
+    }
+    if matches!(job.state, JobState::Succeeded | JobState::Failed) {
+        return Err(ApiError::Conflict(format!(
+            "study {id} has already ended ({:?})",
+            job.state
+        )));
+    }
+    let job = state
+        .shared
+        .store
+        .cancel(&id)
+        .await?
+        .ok_or_else(|| ApiError::NotFound(format!("no study {id}")))?;
+    Ok((StatusCode::ACCEPTED, Json(job_out(job))).into_response())
+}

@@ -1,0 +1,408 @@
+//! What a study asks for, and its expansion into runs.
+//!
+//! A study is one or more sweeps — products of vehicles x speeds x origins x directions x
+//! lanes x earthquakes (excitation fields) x PGA levels — plus explicit runs (a traffic
+//! snapshot: the vehicles on the bridge when the shaking starts). `"paper": "fig6"` is the
+//! paper's Fig. 6 study: every vehicle (default car, bus, truck) in every field, at rest to
+//! 30 m/s in steps of 2 m/s from the bridge entry, and from every deck node at 20 m/s.
+
+use serde::{Deserialize, Serialize};
+
+use crate::sim::{
+    ExcitationField, Origin, Preset, Scenario, SimError, SummaryWindow, Travel, VehicleParams,
+};
+
+/// Most runs one study may hold.
+pub const MAX_RUNS: usize = 100_000;
+
+/// Default lane width [m]: an expressway lane in Japan (and most of Europe).
+pub const DEFAULT_LANE_WIDTH_M: f64 = 3.5;
+
+/// A vehicle: a preset's name or every parameter.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum VehicleSpec {
+    /// `"car"`, `"bus"` or `"truck"` (the service also takes its stored vehicles' names).
+    Preset(String),
+    /// Every parameter.
+    Custom(Box<VehicleParams>),
+}
+
+impl VehicleSpec {
+    /// The parameters; the error names what is not a preset.
+    pub fn params(&self) -> Result<VehicleParams, String> {
+        match self {
+            VehicleSpec::Preset(name) => Preset::from_name(name)
+                .map(VehicleParams::preset)
+                .ok_or_else(|| format!("vehicle `{name}` is not car, bus or truck")),
+            VehicleSpec::Custom(params) => Ok((**params).clone()),
+        }
+    }
+}
+
+/// Values of a swept quantity: a list, or a range `{"from", "to", "step"}` (both ends
+/// included when `to` is reached within a millionth of a step).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Values {
+    /// These values.
+    List(Vec<f64>),
+    /// from, from + step, ... up to to.
+    Range {
+        /// First value.
+        from: f64,
+        /// Last value (included when reached).
+        to: f64,
+        /// Increment, > 0.
+        step: f64,
+    },
+}
+
+impl Values {
+    /// The values; `what` names the field in errors.
+    pub fn expand(&self, what: &str) -> Result<Vec<f64>, String> {
+        let values = match *self {
+            Values::List(ref v) => v.clone(),
+            Values::Range { from, to, step } => {
+                if !(step > 0.0 && from.is_finite() && to.is_finite() && to >= from) {
+                    return Err(format!(
+                        "{what}: a range needs finite from <= to and step > 0"
+                    ));
+                }
+                let n = ((to - from) / step + 1e-6).floor() as usize;
+                if n >= MAX_RUNS {
+                    return Err(format!("{what}: more than {MAX_RUNS} values"));
+                }
+                (0..=n).map(|i| from + step * i as f64).collect()
+            }
+        };
+        if values.is_empty() {
+            return Err(format!("{what}: no values"));
+        }
+        if let Some(bad) = values.iter().find(|v| !v.is_finite()) {
+            return Err(format!("{what}: {bad} is not a finite number"));
+        }
+        Ok(values)
+    }
+}
+
+/// Where the runs of a sweep start.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Origins {
+    /// The bridge entry: the deck's first node travelling towards increasing chainage,
+    /// its last node the other way (chainage 0 on a road).
+    Entry,
+    /// Every deck node.
+    AllNodes,
+    /// These deck nodes (1 = lowest chainage).
+    Nodes(Vec<usize>),
+    /// These chainages [m].
+    ChainagesM(Vec<f64>),
+}
+
+/// How the excitation is scaled.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PgaLevels {
+    /// As recorded.
+    #[default]
+    AsRecorded,
+    /// Factors on the record (and the deck response: a linear bridge).
+    Scales(Values),
+    /// Target PGAs [m/s^2]: each field is scaled so that its PGA (the largest horizontal
+    /// ground acceleration, X or Y) equals each target.
+    #[serde(rename = "targets_m_s2")]
+    TargetsMS2(Values),
+}
+
+/// A product of the swept quantities.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Sweep {
+    /// The vehicles (default: car, bus, truck).
+    #[serde(default)]
+    pub vehicles: Option<Vec<VehicleSpec>>,
+    /// Intended speeds [m/s] (default 20).
+    #[serde(default)]
+    pub speeds_m_s: Option<Values>,
+    /// Origins (default: the entry).
+    #[serde(default)]
+    pub origins: Option<Origins>,
+    /// Directions (default: increasing chainage).
+    #[serde(default)]
+    pub travels: Option<Vec<Travel>>,
+    /// Lane positions, +Y [m] (default 0).
+    #[serde(default)]
+    pub lane_offsets_m: Option<Vec<f64>>,
+    /// Which fields (earthquakes), by index in the study's list (default: all).
+    #[serde(default)]
+    pub fields: Option<Vec<usize>>,
+    /// PGA levels (default: as recorded).
+    #[serde(default)]
+    pub pga: PgaLevels,
+}
+
+/// One vehicle given explicitly, as in a traffic snapshot.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExplicitRun {
+    /// The vehicle.
+    pub vehicle: VehicleSpec,
+    /// Chainage of its centre of gravity when the shaking starts [m].
+    pub chainage_m: f64,
+    /// Its speed [m/s].
+    pub speed_m_s: f64,
+    /// Lane position, +Y [m] (default 0).
+    #[serde(default)]
+    pub lane_offset_m: f64,
+    /// Direction (default: increasing chainage).
+    #[serde(default)]
+    pub travel: Travel,
+    /// Which field (default 0).
+    #[serde(default)]
+    pub field: usize,
+}
+
+/// The paper's studies, by name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PaperStudy {
+    /// Fig. 6: the speed sweep and the origin sweep together.
+    Fig6,
+    /// At rest to 30 m/s in steps of 2 m/s from the bridge entry.
+    SpeedSweep,
+    /// From every deck node at 20 m/s.
+    OriginSweep,
+}
+
+/// A study.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StudySpec {
+    /// One of the paper's studies (added to `sweeps` and `runs`).
+    #[serde(default)]
+    pub paper: Option<PaperStudy>,
+    /// Vehicles of the paper's study (default: car, bus, truck).
+    #[serde(default)]
+    pub paper_vehicles: Option<Vec<VehicleSpec>>,
+    /// Products of swept quantities.
+    #[serde(default)]
+    pub sweeps: Vec<Sweep>,
+    /// Explicit runs (a traffic snapshot).
+    #[serde(default)]
+    pub runs: Vec<ExplicitRun>,
+    /// Lane width for the lane limit (lane width - vehicle width) / 2 [m] (default 3.5).
+    #[serde(default)]
+    pub lane_width_m: Option<f64>,
+    /// Summary window of every run (default: ground PGA to PGA + 5 s).
+    #[serde(default)]
+    pub window: Option<SummaryWindow>,
+    /// Length of every run [s] (default: to the end of the excitation).
+    #[serde(default)]
+    pub duration_s: Option<f64>,
+}
+
+/// One run of a study, resolved.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StudyRun {
+    /// Index of its field in the study's list.
+    pub field: usize,
+    /// The scenario (its `excitation_scale` carries the PGA level).
+    pub scenario: Scenario,
+    /// Where it starts [m].
+    pub origin_chainage_m: f64,
+    /// The PGA it runs under [m/s^2] (the field's, times the scale).
+    pub pga_m_s2: f64,
+}
+
+/// The PGA of a field: the largest horizontal (X or Y) ground acceleration [m/s^2].
+pub fn horizontal_pga_m_s2(field: &ExcitationField) -> f64 {
+    let g = field.ground();
+    g.component(0)
+        .iter()
+        .chain(g.component(1))
+        .fold(0.0_f64, |m, a| m.max(a.abs()))
+}
+
+fn paper_sweeps(which: PaperStudy, vehicles: Option<Vec<VehicleSpec>>) -> Vec<Sweep> {
+    let speed = Sweep {
+        vehicles: vehicles.clone(),
+        speeds_m_s: Some(Values::Range {
+            from: 0.0,
+            to: 30.0,
+            step: 2.0,
+        }),
+        origins: Some(Origins::Entry),
+        travels: None,
+        lane_offsets_m: None,
+        fields: None,
+        pga: PgaLevels::AsRecorded,
+    };
+    let origin = Sweep {
+        speeds_m_s: Some(Values::List(vec![20.0])),
+        origins: Some(Origins::AllNodes),
+        vehicles,
+        ..speed.clone()
+    };
+    match which {
+        PaperStudy::Fig6 => vec![speed, origin],
+        PaperStudy::SpeedSweep => vec![speed],
+        PaperStudy::OriginSweep => vec![origin],
+    }
+}
+
+impl StudySpec {
+    /// Every run, validated against its field; errors name the sweep or run and field.
+    pub fn expand(&self, fields: &[&ExcitationField]) -> Result<Vec<StudyRun>, String> {
+        if fields.is_empty() {
+            return Err("fields: a study needs at least one excitation field".into());
+        }
+        if let Some(w) = self.lane_width_m {
+            if !(w.is_finite() && w > 0.0) {
+                return Err(format!("lane_width_m = {w}: give a width > 0"));
+            }
+        }
+        let mut sweeps = self.sweeps.clone();
+        if let Some(paper) = self.paper {
+            sweeps.extend(paper_sweeps(paper, self.paper_vehicles.clone()));
+        }
+        if sweeps.is_empty() && self.runs.is_empty() {
+            return Err("a study needs `paper`, `sweeps` or `runs`".into());
+        }
+        let pgas: Vec<f64> = fields.iter().map(|f| horizontal_pga_m_s2(f)).collect();
+        let mut out = Vec::new();
+        let base = |vehicle: VehicleParams, origin: Origin, speed: f64| {
+            let mut s = Scenario::new(vehicle, origin, speed);
+            s.duration_s = self.duration_s;
+            if let Some(w) = self.window {
+                s.window = w;
+            }
+            s
+        };
+        let push = |out: &mut Vec<StudyRun>, at: &str, field: usize, scenario: Scenario| {
+            let origin_chainage_m = scenario
+                .validate(fields[field])
+                .map_err(|e: SimError| format!("{at}: {e}"))?;
+            if out.len() >= MAX_RUNS {
+                return Err(format!("the study has more than {MAX_RUNS} runs"));
+            }
+            out.push(StudyRun {
+                field,
+                pga_m_s2: pgas[field] * scenario.excitation_scale,
+                origin_chainage_m,
+                scenario,
+            });
+            Ok(())
+        };
+        for (i, sweep) in sweeps.iter().enumerate() {
+            let at = format!("sweeps[{i}]");
+            let vehicles: Vec<VehicleParams> = match &sweep.vehicles {
+                None => Preset::ALL.into_iter().map(VehicleParams::preset).collect(),
+                Some(v) if v.is_empty() => return Err(format!("{at}.vehicles: none given")),
+                Some(v) => v
+                    .iter()
+                    .enumerate()
+                    .map(|(j, v)| v.params().map_err(|e| format!("{at}.vehicles[{j}]: {e}")))
+                    .collect::<Result<_, _>>()?,
+            };
+            let speeds = match &sweep.speeds_m_s {
+                None => vec![20.0],
+                Some(v) => v.expand(&format!("{at}.speeds_m_s"))?,
+            };
+            let travels = sweep
+                .travels
+                .clone()
+                .unwrap_or_else(|| vec![Travel::IncreasingChainage]);
+            let lanes = sweep.lane_offsets_m.clone().unwrap_or_else(|| vec![0.0]);
+            let field_ids = sweep
+                .fields
+                .clone()
+                .unwrap_or_else(|| (0..fields.len()).collect());
+            if let Some(&bad) = field_ids.iter().find(|&&f| f >= fields.len()) {
+                return Err(format!(
+                    "{at}.fields: {bad} is not an index of the {} fields",
+                    fields.len()
+                ));
+            }
+            for &field in &field_ids {
+                let scales: Vec<f64> = match &sweep.pga {
+                    PgaLevels::AsRecorded => vec![1.0],
+                    PgaLevels::Scales(v) => v.expand(&format!("{at}.pga.scales"))?,
+                    PgaLevels::TargetsMS2(v) => {
+                        if pgas[field] <= 0.0 {
+                            return Err(format!(
+                                "{at}.pga.targets_m_s2: field {field} has no horizontal motion to scale"
+                            ));
+                        }
+                        v.expand(&format!("{at}.pga.targets_m_s2"))?
+                            .into_iter()
+                            .map(|t| t / pgas[field])
+                            .collect()
+                    }
+                };
+                let deck = fields[field].deck();
+                for &travel in &travels {
+                    let origins: Vec<Origin> = match &sweep.origins {
+                        None | Some(Origins::Entry) => {
+                            vec![Origin::ChainageM(match (deck, travel) {
+                                (Some(d), Travel::IncreasingChainage) => d.start_m(),
+                                (Some(d), Travel::DecreasingChainage) => d.end_m(),
+                                (None, _) => 0.0,
+                            })]
+                        }
+                        Some(Origins::AllNodes) => {
+                            let n = deck.map_or(0, |d| d.n_nodes());
+                            if n == 0 {
+                                return Err(format!(
+                                    "{at}.origins: all_nodes needs a bridge; field {field} is a road"
+                                ));
+                            }
+                            (1..=n).map(Origin::DeckNode).collect()
+                        }
+                        Some(Origins::Nodes(n)) => n.iter().map(|&k| Origin::DeckNode(k)).collect(),
+                        Some(Origins::ChainagesM(x)) => {
+                            x.iter().map(|&x| Origin::ChainageM(x)).collect()
+                        }
+                    };
+                    for vehicle in &vehicles {
+                        for &speed in &speeds {
+                            for origin in &origins {
+                                for &lane in &lanes {
+                                    for &scale in &scales {
+                                        let mut s = base(vehicle.clone(), *origin, speed);
+                                        s.travel = travel;
+                                        s.lane_offset_m = lane;
+                                        s.excitation_scale = scale;
+                                        push(&mut out, &at, field, s)?;
+                                    }
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        for (i, run) in self.runs.iter().enumerate() {
+            let at = format!("runs[{i}]");
+            if run.field >= fields.len() {
+                return Err(format!(
+                    "{at}.field: {} is not an index of the {} fields",
+                    run.field,
+                    fields.len()
+                ));
+            }
+            let vehicle = run.vehicle.params().map_err(|e| format!("{at}: {e}"))?;
+            let mut s = base(vehicle, Origin::ChainageM(run.chainage_m), run.speed_m_s);
+            s.travel = run.travel;
+            s.lane_offset_m = run.lane_offset_m;
+            push(&mut out, &at, run.field, s)?;
+        }
+        Ok(out)
+    }
+
+    /// The lane width the limits use [m].
+    pub fn lane_width_m(&self) -> f64 {
+        self.lane_width_m.unwrap_or(DEFAULT_LANE_WIDTH_M)
+    }
+}
