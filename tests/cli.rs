@@ -311,3 +311,66 @@ fn the_felt_excitation_is_measured_like_a_record() {
     );
     assert!(r["max_lateral_displacement_window"]["value"].is_number());
 }
+
+#[test]
+fn a_study_file_runs_on_files_and_matches_simulate() {
+    let dir = tempfile::tempdir().unwrap();
+    write_case(dir.path());
+    // Paths in the study file are relative to it.
+    let study = serde_json::json!({
+        "fields": [{"ground": ["record.txt"], "ground_units": "gal", "axes": "Y=#1",
+                    "bridge": ["nodes.csv", "deck.csv"]}],
+        "sweeps": [{"vehicles": ["car", "bus"], "speeds_m_s": {"from": 0.0, "to": 10.0, "step": 5.0},
+                    "origins": {"nodes": [1, 3]}}],
+        "lane_width_m": 3.5
+    });
+    let file = dir.path().join("study.json");
+    std::fs::write(&file, study.to_string()).unwrap();
+    let answer = json(&quakedrive(&["study", &file.display().to_string()]));
+    let runs = answer["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 2 * 3 * 2);
+    assert_eq!(answer["curves"]["speed"].as_array().unwrap().len(), 4);
+    assert_eq!(answer["curves"]["origin"].as_array().unwrap().len(), 6);
+    // The car at 10 m/s from node 1 (chainage 0) is the `simulate` case above.
+    let p = |f: &str| dir.path().join(f).display().to_string();
+    let single = json(&quakedrive(&[
+        "simulate",
+        "--ground",
+        &p("record.txt"),
+        "--ground-units",
+        "gal",
+        "--axes",
+        "Y=#1",
+        "--bridge",
+        &p("nodes.csv"),
+        &p("deck.csv"),
+        "--vehicle",
+        "car",
+        "--speed",
+        "10",
+        "--origin",
+        "0",
+    ]));
+    let run = runs
+        .iter()
+        .find(|r| r["vehicle"] == "car" && r["speed_m_s"] == 10.0 && r["origin_chainage_m"] == 0.0)
+        .unwrap();
+    assert_eq!(run["summary"], single);
+    // Errors name the field of the file.
+    std::fs::write(
+        &file,
+        r#"{"fields": [{"ground": ["missing.txt"]}], "paper": "fig6"}"#,
+    )
+    .unwrap();
+    let out = quakedrive(&["study", &file.display().to_string()]);
+    assert!(!out.status.success());
+    assert!(
+        stderr(&out).contains("fields[0]") && stderr(&out).contains("missing.txt"),
+        "{}",
+        stderr(&out)
+    );
+    std::fs::write(&file, r#"{"paper": "fig6", "sweep": []}"#).unwrap();
+    let out = quakedrive(&["study", &file.display().to_string()]);
+    assert!(!out.status.success());
+    assert!(stderr(&out).contains("sweep"), "{}", stderr(&out));
+}

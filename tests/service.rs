@@ -1660,6 +1660,7 @@ fn studies_scale_to_target_pgas_fit_fragility_and_cancel(backend: Backend) {
         ),
         (json!({"paper": "fig7"}), "fig7"),
         (json!({"fields": []}), "fields"),
+        (json!({"paper": "fig6", "sweep": []}), "unknown field `sweep`"),
     ] {
         let r = c.post(s.url("/v1/studies")).json(&bad).send().unwrap();
         assert_eq!(r.status().as_u16(), 400, "{bad}");

@@ -3,6 +3,7 @@
 //! prints JSON on stdout (notes and errors on stderr).
 
 pub mod load;
+pub mod study;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -98,6 +99,16 @@ enum Command {
     },
     /// Print the preset vehicles (car, bus, truck) as JSON.
     Presets,
+    /// Run a study from a JSON file (sweeps of speed, origin and PGA, the paper's
+    /// `"paper": "fig6"`, traffic snapshots; docs/studies.md) on every core and print its
+    /// runs, curves, fragility fits and ranking as JSON.
+    Study {
+        /// The study file.
+        file: PathBuf,
+        /// Write the answer here instead of stdout.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Run the HTTP service on an embedded SQLite database in --data-dir, or on the
     /// PostgreSQL database of --database-url.
     Serve {
@@ -408,6 +419,18 @@ fn run(cli: Cli) -> Result<(), String> {
             print_json(&presets)
         }
         Command::Demo { run } => run.run_in(&example_field()),
+        Command::Study { file, out } => {
+            use std::io::IsTerminal;
+            let text = study::run_study_file(&file, std::io::stderr().is_terminal())?;
+            match out {
+                Some(path) => std::fs::write(&path, text + "\n")
+                    .map_err(|e| format!("{}: {e}", path.display())),
+                None => {
+                    println!("{text}");
+                    Ok(())
+                }
+            }
+        }
         Command::Openapi => {
             print!("{}", crate::service::openapi::document_json());
             Ok(())

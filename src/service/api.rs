@@ -207,14 +207,24 @@ pub(super) fn job_out(job: Job) -> JobOut {
     } else {
         0.0
     };
-    JobOut {
-        job,
-        progress,
-        links: json!({
+    let links = if job.kind == "study" {
+        json!({
+            "self": format!("/v1/studies/{id}"),
+            "runs": format!("/v1/studies/{id}/runs"),
+            "curves": format!("/v1/studies/{id}/curves?axis=speed"),
+            "cancel": format!("/v1/studies/{id}/cancel"),
+        })
+    } else {
+        json!({
             "self": format!("/v1/simulations/{id}"),
             "result": format!("/v1/simulations/{id}/result"),
             "cancel": format!("/v1/simulations/{id}/cancel"),
-        }),
+        })
+    };
+    JobOut {
+        job,
+        progress,
+        links,
     }
 }
 

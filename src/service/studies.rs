@@ -25,7 +25,7 @@ use crate::sim::{ExcitationField, RiskSummary, SolverOptions};
 use crate::study::{self, Axis, RunMeasures, StudyRun, StudySpec, VehicleSpec};
 
 /// A study as submitted.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
 #[schema(example = json!({"fields": ["example"], "paper": "fig6"}))]
 pub struct StudyRequest {
     /// The excitation fields (earthquakes), as a simulation's `field` (default: the
@@ -48,6 +48,34 @@ pub struct StudyRequest {
 
 fn example_only() -> Vec<FieldRef> {
     vec![FieldRef::Named(super::request::NamedField::Example)]
+}
+
+// By hand rather than with `#[serde(flatten)]`, which would let unknown keys through:
+// `fields` and `solver` are taken out, and the rest must be exactly a study.
+impl<'de> Deserialize<'de> for StudyRequest {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::Error;
+        let mut map = serde_json::Map::deserialize(d)?;
+        let fields = match map.remove("fields") {
+            None => example_only(),
+            Some(v) => {
+                serde_json::from_value(v).map_err(|e| D::Error::custom(format!("fields: {e}")))?
+            }
+        };
+        let solver = map
+            .remove("solver")
+            .map(serde_json::from_value::<Option<SolverOptions>>)
+            .transpose()
+            .map_err(|e| D::Error::custom(format!("solver: {e}")))?
+            .flatten();
+        let spec =
+            serde_json::from_value(serde_json::Value::Object(map)).map_err(D::Error::custom)?;
+        Ok(StudyRequest {
+            fields,
+            solver,
+            spec,
+        })
+    }
 }
 
 /// The fields of a study, from the cache or the store.
