@@ -261,13 +261,16 @@ pub(super) async fn run_study(
     let writer = async {
         let mut batch = Vec::new();
         let mut error = None;
-        loop {
+        let mut tick = tokio::time::interval(Duration::from_millis(250));
+        tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+        let mut open = true;
+        while open || !batch.is_empty() {
             let flush = tokio::select! {
-                item = rx.recv() => match item {
+                item = rx.recv(), if open => match item {
                     Some(item) => { batch.push(item); batch.len() >= 256 }
-                    None => true,
+                    None => { open = false; true }
                 },
-                _ = tokio::time::sleep(Duration::from_millis(250)) => true,
+                _ = tick.tick() => true,
             };
             if flush && !batch.is_empty() {
                 if let Err(e) = shared.store.put_runs(&id, &batch).await {
@@ -275,9 +278,6 @@ pub(super) async fn run_study(
                 }
                 batch.clear();
                 let _ = shared.changes.send(id.clone());
-            }
-            if rx.is_closed() && rx.is_empty() && batch.is_empty() {
-                break;
             }
         }
         error
