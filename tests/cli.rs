@@ -374,3 +374,41 @@ fn a_study_file_runs_on_files_and_matches_simulate() {
     assert!(!out.status.success());
     assert!(stderr(&out).contains("sweep"), "{}", stderr(&out));
 }
+
+#[test]
+fn a_study_writes_its_plots() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("study.json");
+    std::fs::write(
+        &file,
+        r#"{"sweeps": [{"vehicles": ["car", "truck"], "speeds_m_s": [0, 15, 30], "origins": {"nodes": [1, 40, 80]}}], "duration_s": 8}"#,
+    )
+    .unwrap();
+    let plots = dir.path().join("plots");
+    let answer = json(&quakedrive(&[
+        "study",
+        &file.display().to_string(),
+        "--svg-dir",
+        &plots.display().to_string(),
+    ]));
+    assert_eq!(answer["runs"].as_array().unwrap().len(), 18);
+    for (name, lines, points) in [
+        ("speed.svg", 6, 3),
+        ("origin.svg", 6, 3),
+        ("risk-map.svg", 6, 3),
+    ] {
+        let svg = std::fs::read_to_string(plots.join(name)).unwrap();
+        let doc = roxmltree::Document::parse(&svg).unwrap();
+        let series = doc
+            .descendants()
+            .filter(|n| {
+                n.has_tag_name("polyline")
+                    && n.attribute("points")
+                        .is_some_and(|p| p.split_whitespace().count() == points)
+            })
+            .count();
+        assert!(series >= lines, "{name}: {series} lines");
+        assert!(svg.contains("truck — bundled example"), "{name}");
+    }
+    assert!(!plots.join("pga.svg").exists());
+}

@@ -910,7 +910,7 @@ fn json_requests_stay_small(backend: Backend) {
     assert_eq!(r.status().as_u16(), 413);
 }
 
-fn time_histories_come_back_as_json_columns_or_csv(backend: Backend) {
+fn time_histories_come_back_as_json_columns_csv_or_svg(backend: Backend) {
     let Some(db) = Db::new(backend) else { return };
     let s = Server::start(&db, &[]);
     let c = client();
@@ -964,6 +964,36 @@ fn time_histories_come_back_as_json_columns_or_csv(backend: Backend) {
     let text = csv.text().unwrap();
     assert!(text.starts_with("t_s,lat_disp_rel_m\n"), "{}", &text[..40]);
     assert_eq!(text.lines().count() - 1, direct.t_s.len().div_ceil(5));
+    // As a plot: one line per channel, against time, with a legend.
+    let svg = c
+        .get(s.url(&format!(
+            "/v1/simulations/{id}/runs/0/history?channels=lat_disp_rel_m&decimation=5"
+        )))
+        .header("Accept", "image/svg+xml")
+        .send()
+        .unwrap();
+    assert_eq!(svg.headers()["content-type"], "image/svg+xml");
+    let svg = svg.text().unwrap();
+    let doc = roxmltree::Document::parse(&svg).unwrap();
+    let texts: Vec<&str> = doc
+        .descendants()
+        .filter(|n| n.has_tag_name("text"))
+        .filter_map(|n| n.text())
+        .map(str::trim)
+        .collect();
+    assert!(
+        texts.contains(&"lat_disp_rel_m")
+            && texts.contains(&"record time [s]")
+            && texts.contains(&"value [m]"),
+        "{texts:?}"
+    );
+    let n = direct.t_s.len().div_ceil(5);
+    let line = doc.descendants().find(|n| {
+        n.has_tag_name("polyline")
+            && n.attribute("points")
+                .is_some_and(|p| p.split_whitespace().count() > 100)
+    });
+    assert!(line.is_some_and(|l| l.attribute("points").unwrap().split_whitespace().count() <= n));
     // What was not kept is a clear error.
     let r = c
         .get(s.url(&format!(
@@ -1597,6 +1627,61 @@ fn the_papers_fig6_study_runs_in_one_call_and_adds_up(backend: Backend) {
     assert!(ranked
         .windows(2)
         .all(|w| w[0]["margin_m"].as_f64() <= w[1]["margin_m"].as_f64()));
+    // The plots are SVG with one line per vehicle, a legend naming each, labelled axes.
+    for (plot, title) in [
+        ("speed.svg", "against speed"),
+        ("origin.svg", "against origin"),
+        ("risk-map.svg", "Margin to the lane limit"),
+    ] {
+        let r = c
+            .get(s.url(&format!("/v1/studies/{id}/plots/{plot}")))
+            .send()
+            .unwrap();
+        assert_eq!(r.status().as_u16(), 200, "{plot}");
+        assert_eq!(r.headers()["content-type"], "image/svg+xml");
+        let svg = r.text().unwrap();
+        let doc = roxmltree::Document::parse(&svg).unwrap_or_else(|e| panic!("{plot}: {e}"));
+        let texts: Vec<String> = doc
+            .descendants()
+            .filter(|n| n.has_tag_name("text"))
+            .filter_map(|n| n.text())
+            .map(|t| t.trim().to_owned())
+            .collect();
+        assert!(
+            texts
+                .iter()
+                .any(|t| t.contains(title) && t.contains("bundled example")),
+            "{plot}: {texts:?}"
+        );
+        for vehicle in ["car", "bus", "truck"] {
+            assert!(
+                texts
+                    .iter()
+                    .any(|t| t.starts_with(&format!("{vehicle} — bundled example"))),
+                "{plot}: {texts:?}"
+            );
+        }
+        assert!(
+            texts.iter().any(|t| t.contains("[m]")),
+            "{plot}: axis units"
+        );
+        // Three data lines of 16 (speed) or 91 (origin) points.
+        let points = if plot == "speed.svg" { 16 } else { 91 };
+        let lines = doc
+            .descendants()
+            .filter(|n| {
+                n.has_tag_name("polyline")
+                    && n.attribute("points")
+                        .is_some_and(|p| p.split_whitespace().count() == points)
+            })
+            .count();
+        assert_eq!(lines, 3, "{plot}");
+    }
+    let r = c
+        .get(s.url(&format!("/v1/studies/{id}/plots/pga.svg")))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 404, "no PGA curves in this study");
     // NDJSON: one run per line.
     let text = c
         .get(s.url(&format!("/v1/studies/{id}/runs?limit=10")))
@@ -1660,7 +1745,10 @@ fn studies_scale_to_target_pgas_fit_fragility_and_cancel(backend: Backend) {
         ),
         (json!({"paper": "fig7"}), "fig7"),
         (json!({"fields": []}), "fields"),
-        (json!({"paper": "fig6", "sweep": []}), "unknown field `sweep`"),
+        (
+            json!({"paper": "fig6", "sweep": []}),
+            "unknown field `sweep`",
+        ),
     ] {
         let r = c.post(s.url("/v1/studies")).json(&bad).send().unwrap();
         assert_eq!(r.status().as_u16(), 400, "{bad}");
@@ -1719,7 +1807,7 @@ on_both_backends!(
     api_keys_separate_tenants,
     the_event_stream_follows_a_job_to_its_end_and_metrics_count_it,
     json_requests_stay_small,
-    time_histories_come_back_as_json_columns_or_csv,
+    time_histories_come_back_as_json_columns_csv_or_svg,
     browsers_may_call_from_configured_origins_and_requests_carry_ids,
     sigterm_lets_running_jobs_finish_within_the_grace_period,
     sigterm_requeues_jobs_still_running_after_the_grace_period,

@@ -108,6 +108,10 @@ enum Command {
         /// Write the answer here instead of stdout.
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Write the plots (speed.svg, origin.svg, pga.svg, risk-map.svg) into this
+        /// directory.
+        #[arg(long)]
+        svg_dir: Option<PathBuf>,
     },
     /// Run the HTTP service on an embedded SQLite database in --data-dir, or on the
     /// PostgreSQL database of --database-url.
@@ -419,9 +423,10 @@ fn run(cli: Cli) -> Result<(), String> {
             print_json(&presets)
         }
         Command::Demo { run } => run.run_in(&example_field()),
-        Command::Study { file, out } => {
+        Command::Study { file, out, svg_dir } => {
             use std::io::IsTerminal;
-            let text = study::run_study_file(&file, std::io::stderr().is_terminal())?;
+            let text =
+                study::run_study_file(&file, std::io::stderr().is_terminal(), svg_dir.as_deref())?;
             match out {
                 Some(path) => std::fs::write(&path, text + "\n")
                     .map_err(|e| format!("{}: {e}", path.display())),

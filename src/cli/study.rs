@@ -145,11 +145,32 @@ fn load(field: &FieldFile, base: &Path, at: &str) -> Result<ExcitationField, Str
         .map_err(|e| format!("{at}: {e}"))
 }
 
-/// Runs the study in `path` and returns its answer as JSON text.
-pub fn run_study_file(path: &Path, progress: bool) -> Result<String, String> {
+/// Runs the study in `path` and returns its answer as JSON text; with `svg_dir`, writes
+/// its plots there too (`speed.svg`, `origin.svg`, `pga.svg`, `risk-map.svg`, those the
+/// study has curves for).
+pub fn run_study_file(
+    path: &Path,
+    progress: bool,
+    svg_dir: Option<&Path>,
+) -> Result<String, String> {
     let bytes = read_file(path)?;
     let file = StudyFile::parse(&bytes).map_err(|e| format!("{}: {e}", path.display()))?;
     let base = path.parent().unwrap_or(Path::new("."));
+    let field_names: Vec<String> = if file.fields.is_empty() {
+        vec!["bundled example".to_owned()]
+    } else {
+        file.fields
+            .iter()
+            .map(|f| match f {
+                FieldFile::Named(n) => format!("bundled {n}"),
+                FieldFile::Files(f) => f
+                    .ground
+                    .first()
+                    .and_then(|p| p.file_name())
+                    .map_or_else(|| "record".to_owned(), |n| n.to_string_lossy().into_owned()),
+            })
+            .collect()
+    };
     let fields: Vec<ExcitationField> = if file.fields.is_empty() {
         vec![example_field()]
     } else {
@@ -204,13 +225,45 @@ pub fn run_study_file(path: &Path, progress: bool) -> Result<String, String> {
                          "travel": s.travel, "pga_m_s2": run.pga_m_s2, "measures": m, "summary": summary}));
         done.push((i, m));
     }
+    let (speed, origin, pga) = (
+        study::curves(&runs, &done, Axis::SpeedMS),
+        study::curves(&runs, &done, Axis::OriginChainageM),
+        study::curves(&runs, &done, Axis::PgaMS2),
+    );
+    if let Some(dir) = svg_dir {
+        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        let place = if field_names.len() == 1 {
+            field_names[0].clone()
+        } else {
+            format!("{} earthquakes", field_names.len())
+        };
+        let mut plots = Vec::new();
+        for (name, curves) in [
+            ("speed.svg", &speed),
+            ("origin.svg", &origin),
+            ("pga.svg", &pga),
+        ] {
+            if !curves.is_empty() {
+                plots.push((
+                    name,
+                    crate::plot::displacement_curves_svg(curves, &field_names, &place)?,
+                ));
+            }
+        }
+        if !origin.is_empty() {
+            plots.push((
+                "risk-map.svg",
+                crate::plot::risk_map_svg(&origin, &field_names, &place)?,
+            ));
+        }
+        for (name, svg) in plots {
+            let at = dir.join(name);
+            std::fs::write(&at, svg).map_err(|e| format!("{}: {e}", at.display()))?;
+        }
+    }
     let answer = json!({
         "runs": rows,
-        "curves": {
-            "speed": study::curves(&runs, &done, Axis::SpeedMS),
-            "origin": study::curves(&runs, &done, Axis::OriginChainageM),
-            "pga": study::curves(&runs, &done, Axis::PgaMS2),
-        },
+        "curves": {"speed": speed, "origin": origin, "pga": pga},
         "fragility": study::fragility_curves(&runs, &done),
         "ranking": study::ranking(&done),
     });

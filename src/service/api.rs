@@ -105,6 +105,7 @@ fn json_routes() -> OpenApiRouter<ApiState> {
         .routes(routes!(studies::study_curves))
         .routes(routes!(studies::study_fragility))
         .routes(routes!(studies::study_ranking))
+        .routes(routes!(studies::study_plot))
 }
 
 /// The upload routes: records and deck responses, as large as the upload limit.
@@ -536,7 +537,7 @@ struct HistoryQuery {
         HistoryQuery,
     ),
     responses(
-        (status = 200, description = "Columns `t_s` and one per channel (JSON), or CSV with `Accept: text/csv`", body = Object,
+        (status = 200, description = "Columns `t_s` and one per channel (JSON), CSV with `Accept: text/csv`, or a plot of the chosen channels against time with `Accept: image/svg+xml` (the felt excitation of the paper's Figs. 3-4: `channels=felt_accel_x_m_s2,...`)", body = Object,
             example = json!({"t_s": [0.0, 0.025], "lateral_displacement_m": [0.0, 0.0001]})),
         (status = 400, description = "An unknown channel or decimation 0", body = super::openapi::Problem, content_type = "application/problem+json"),
         (status = 404, description = "No such job, or its time histories were not kept", body = super::openapi::Problem, content_type = "application/problem+json"),
@@ -573,10 +574,21 @@ async fn history(
             .collect::<Result<_, _>>()?,
     };
     let pick = |column: &Vec<f64>| -> Vec<f64> { column.iter().step_by(step).copied().collect() };
-    let csv = headers
+    let accept = headers
         .get(header::ACCEPT)
         .and_then(|v| v.to_str().ok())
-        .is_some_and(|v| v.contains("text/csv"));
+        .unwrap_or_default();
+    let csv = accept.contains("text/csv");
+    if accept.contains("image/svg+xml") {
+        let chosen: Vec<(String, Vec<f64>)> = wanted
+            .iter()
+            .map(|&i| (names[i].clone(), pick(&columns[i + 1])))
+            .collect();
+        let title = format!("Run {index} of simulation {id}");
+        let svg = crate::plot::history_svg(&title, &pick(&columns[0]), &chosen)
+            .map_err(ApiError::Internal)?;
+        return Ok(([(header::CONTENT_TYPE, "image/svg+xml")], svg).into_response());
+    }
     if csv {
         let t = pick(&columns[0]);
         let chosen: Vec<Vec<f64>> = wanted.iter().map(|&i| pick(&columns[i + 1])).collect();

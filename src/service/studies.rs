@@ -546,6 +546,86 @@ pub async fn study_ranking(
     )
 }
 
+/// Names of a study's fields for titles and legends: the ground motion's name, and the
+/// bridge response's.
+async fn field_names(state: &ApiState, request: &StudyRequest) -> Result<Vec<String>, ApiError> {
+    let mut names = Vec::new();
+    for f in &request.fields {
+        names.push(match f.inputs() {
+            None => "bundled example".to_owned(),
+            Some((gm, br)) => {
+                let gm_name = state
+                    .shared
+                    .store
+                    .ground_motion(gm)
+                    .await?
+                    .map_or_else(|| gm.to_owned(), |g| g.0.name);
+                match br {
+                    None => format!("{gm_name} (road)"),
+                    Some(br) => {
+                        let br_name = state
+                            .shared
+                            .store
+                            .bridge_response(br)
+                            .await?
+                            .map_or_else(|| br.to_owned(), |b| b.0.name);
+                        format!("{gm_name} on {br_name}")
+                    }
+                }
+            }
+        });
+    }
+    Ok(names)
+}
+
+/// `GET /v1/studies/{id}/plots/{plot}`: `speed.svg`, `origin.svg`, `pga.svg` (Fig. 6
+/// style) or `risk-map.svg`.
+#[utoipa::path(get, path = "/v1/studies/{id}/plots/{plot}", tag = "studies",
+    params(("id" = String, Path, description = "The study's id"),
+           ("plot" = String, Path, description = "`speed.svg`, `origin.svg`, `pga.svg` (max lateral displacement against that axis, one line per vehicle and earthquake) or `risk-map.svg` (margin to the lane limit along the bridge)", example = "speed.svg")),
+    responses(
+        (status = 200, description = "The plot, from the runs finished so far; axes labelled with units, a legend naming vehicle and earthquake", content_type = "image/svg+xml", body = String),
+        (status = 404, description = "No such study or plot, or no curve of that kind in the study", body = super::openapi::Problem, content_type = "application/problem+json"),
+    ))]
+pub async fn study_plot(
+    State(state): State<ApiState>,
+    Tenant(tenant): Tenant,
+    Path((id, plot)): Path<(String, String)>,
+) -> Result<Response, ApiError> {
+    let axis = match plot.as_str() {
+        "speed.svg" => Axis::SpeedMS,
+        "origin.svg" | "risk-map.svg" => Axis::OriginChainageM,
+        "pga.svg" => Axis::PgaMS2,
+        _ => {
+            return Err(ApiError::NotFound(format!(
+                "no plot `{plot}`: speed.svg, origin.svg, pga.svg or risk-map.svg"
+            )))
+        }
+    };
+    let (job, request, runs) = study_of(&state, &id, &tenant).await?;
+    let done = measures(&state, &job, &request, &runs).await?;
+    let curves = study::curves(&runs, &done, axis);
+    if curves.is_empty() {
+        return Err(ApiError::NotFound(format!(
+            "study {id} has no curves against {} (yet)",
+            plot.trim_end_matches(".svg")
+        )));
+    }
+    let names = field_names(&state, &request).await?;
+    let place = if names.len() == 1 {
+        names[0].clone()
+    } else {
+        format!("{} earthquakes", names.len())
+    };
+    let svg = if plot == "risk-map.svg" {
+        crate::plot::risk_map_svg(&curves, &names, &place)
+    } else {
+        crate::plot::displacement_curves_svg(&curves, &names, &place)
+    }
+    .map_err(ApiError::Internal)?;
+    Ok(([(header::CONTENT_TYPE, "image/svg+xml")], svg).into_response())
+}
+
 /// `POST /v1/studies/{id}/cancel`: as for simulations, within a second.
 #[utoipa::path(post, path = "/v1/studies/{id}/cancel", tag = "studies",
     params(("id" = String, Path, description = "The study's id")),
