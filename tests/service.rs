@@ -307,6 +307,10 @@ fn bad_requests_get_problem_documents(backend: Backend) {
             json!({"field": "example", "vehicles": [{"vehicle": "car", "speed_m_s": 5.0, "origin_node": 500}]}),
             "origin deck node 500",
         ),
+        (
+            json!({"field": "example", "vehicles": [{"vehicle": "car", "speed_m_s": 5.0, "driver": {"reaction_time_s": 1.0, "deceleration_m_s2": 0.0}}]}),
+            "scenario.driver.deceleration_m_s2",
+        ),
     ];
     for (body, expected) in cases {
         let r = c.post(s.url("/v1/simulations")).json(&body).send().unwrap();

@@ -565,3 +565,69 @@ fn a_lane_off_the_axis_feels_the_deck_torsion() {
         "left and right loads differ by only {differ} N"
     );
 }
+
+#[test]
+fn a_braking_driver_stops_where_kinematics_says_and_stays() {
+    // No shaking: after the reaction time the wheels follow the driver's speed profile
+    // down to rest, so the stop is at v t_r + v^2 / (2 a) plus what the body runs ahead of
+    // its wheels: the longitudinal slip the braking force needs, a few percent at
+    // moderate decelerations (kappa = F / C_kappa), never less.
+    use quakedrive::sim::DriverBraking;
+    let field = road(30.0, |_| [0.0; 3]);
+    for (preset, v, t_r, a) in [
+        (Preset::Car, 20.0, 1.0, 4.0),
+        (Preset::Bus, 14.0, 1.5, 3.0),
+        (Preset::Truck, 25.0, 0.8, 3.5),
+    ] {
+        let mut s = Scenario::new(VehicleParams::preset(preset), Origin::ChainageM(0.0), v);
+        s.driver = Some(DriverBraking {
+            reaction_time_s: t_r,
+            deceleration_m_s2: a,
+        });
+        let out = simulate(
+            &field,
+            &s,
+            &SolverOptions::default(),
+            Some(&HistoryRequest::all(4)),
+        )
+        .unwrap();
+        let expected = v * t_r + v * v / (2.0 * a);
+        let stop = out.summary.final_chainage_m;
+        assert!(
+            stop >= expected - 0.01 && stop < 1.06 * expected,
+            "{preset:?}: stopped at {stop} m, kinematics {expected} m"
+        );
+        // At rest after the stop: the last seconds cover (almost) nothing.
+        let x = out.history.channel(Channel::Chainage).unwrap();
+        let n = x.len();
+        assert!(
+            (x[n - 1] - x[n - 1 - n / 10]).abs() < 0.01,
+            "{preset:?}: still moving"
+        );
+        // The intended path is the braking profile: the deviation stays small.
+        assert!(
+            out.summary.max_longitudinal_deviation.value < 0.05 * expected,
+            "{:?}",
+            out.summary.max_longitudinal_deviation
+        );
+        assert!(
+            out.summary.max_lateral_displacement.value < 1e-9,
+            "straight stop"
+        );
+    }
+    // Out of range: named.
+    let mut s = Scenario::new(
+        VehicleParams::preset(Preset::Car),
+        Origin::ChainageM(0.0),
+        20.0,
+    );
+    s.driver = Some(DriverBraking {
+        reaction_time_s: 1.0,
+        deceleration_m_s2: 0.0,
+    });
+    let e = simulate(&field, &s, &SolverOptions::default(), None).unwrap_err();
+    assert!(
+        e.to_string().contains("scenario.driver.deceleration_m_s2"),
+        "{e}"
+    );
+}

@@ -311,3 +311,27 @@ fn bad_studies_name_the_problem() {
     }
     assert!(serde_json::from_value::<StudySpec>(serde_json::json!({"sweep": []})).is_err());
 }
+
+#[test]
+fn a_braking_driver_applies_to_every_run_of_a_study() {
+    let field = example_field();
+    let braking = spec(
+        serde_json::json!({"sweeps": [{"vehicles": ["car"], "speeds_m_s": [10.0, 20.0]}],
+        "driver": {"reaction_time_s": 1.0, "deceleration_m_s2": 4.0}, "duration_s": 12.0}),
+    );
+    let holding = spec(
+        serde_json::json!({"sweeps": [{"vehicles": ["car"], "speeds_m_s": [10.0, 20.0]}], "duration_s": 12.0}),
+    );
+    let (_, braked) = run_study(&[&field], &braking);
+    let (_, held) = run_study(&[&field], &holding);
+    for (b, h) in braked.iter().zip(&held) {
+        let (b, h) = (b.as_ref().unwrap(), h.as_ref().unwrap());
+        // Stopped within v t_r + v^2/2a (+6 %), against 12 s at speed.
+        assert!(
+            b.final_chainage_m < 1.06 * (20.0 + 400.0 / 8.0),
+            "{}",
+            b.final_chainage_m
+        );
+        assert!(b.final_chainage_m < 0.6 * h.final_chainage_m);
+    }
+}

@@ -87,6 +87,11 @@ pub struct VehicleRun {
     #[serde(default)]
     #[schema(value_type = Option<Object>)]
     pub window: Option<SummaryWindow>,
+    /// A driver who brakes to a stop (beyond the paper; default none: the speed is held):
+    /// `{"reaction_time_s": 1.0, "deceleration_m_s2": 4.0}`.
+    #[serde(default)]
+    #[schema(value_type = Option<Object>)]
+    pub driver: Option<crate::sim::DriverBraking>,
 }
 
 /// Which time histories a job keeps (for every run).
@@ -198,6 +203,7 @@ impl SimulationRequest {
                 if let Some(w) = run.window {
                     scenario.window = w;
                 }
+                scenario.driver = run.driver;
                 scenario
                     .validate(field)
                     .map_err(|e: SimError| at(e.to_string()))?;

@@ -23,5 +23,5 @@ pub use model::{simulate, Simulation};
 pub use output::{
     Channel, HistoryRequest, LiftOff, Peak, RiskSummary, RunOutput, TimeHistory, Wheel,
 };
-pub use scenario::{Origin, Scenario, SolverOptions, SummaryWindow, Travel};
+pub use scenario::{DriverBraking, Origin, Scenario, SolverOptions, SummaryWindow, Travel};
 pub use vehicle::{Preset, VehicleParams};

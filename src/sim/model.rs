@@ -52,7 +52,12 @@ struct Constants {
     /// Lateral position of the lane centre on the deck, +Y [m].
     lane_offset_m: f64,
     intended_speed_m_s: f64,
-    free_rolling: bool,
+    /// The braking driver: braking starts this long after the run starts [s], at this
+    /// deceleration [m/s^2].
+    braking: Option<(f64, f64)>,
+    /// Per wheel, the slip ratio at which the tyre gives no longitudinal force under its
+    /// static load: the powertrain's offset on the speed it holds.
+    zero_force_slip: [f64; 4],
     mass_kg: f64,
     yaw_inertia_kg_m2: f64,
     cg_to_front_m: f64,
@@ -73,8 +78,6 @@ struct Constants {
     /// Contact points in the vehicle frame (x forward, y left), paper order 11 12 21 22.
     wheel_xy_m: [[f64; 2]; 4],
     static_load_n: [f64; 4],
-    /// Circumferential speed the powertrain holds each wheel at (unused when free rolling).
-    wheel_speed_m_s: [f64; 4],
     window: (f64, f64),
 }
 
@@ -129,6 +132,11 @@ struct State {
     /// Road motion at the vehicle, integrated from the felt acceleration (lane frame).
     road_velocity: [f64; 2],
     road_displacement: [f64; 2],
+    /// Circumferential speed the powertrain holds each wheel at (unused when free rolling):
+    /// constant, or falling while the driver brakes.
+    wheel_speed_m_s: [f64; 4],
+    /// No drive or brake torque: at rest from the start, or after the driver stopped.
+    free_rolling: bool,
 }
 
 /// Running summary.
@@ -183,7 +191,8 @@ impl<'a> Simulation<'a> {
         let origin_chainage_m = scenario.validate(field)?;
         let v = &scenario.vehicle;
         let tyre = v.tyre_model()?;
-        let substeps = if scenario.speed_m_s == 0.0 {
+        // A braking driver ends at rest: the sub-steps of a vehicle at rest throughout.
+        let substeps = if scenario.speed_m_s == 0.0 || scenario.driver.is_some() {
             options.rest_substeps
         } else {
             1
@@ -232,6 +241,8 @@ impl<'a> Simulation<'a> {
         let free_rolling = speed == 0.0;
         let low_speed = options.low_speed_m_s;
         let mut wheel_speed_m_s = [0.0; 4];
+        let zero_force_slip: [f64; 4] =
+            std::array::from_fn(|i| zero_force_slip_ratio(&tyre, static_load_n[i]));
         if !free_rolling {
             // The paper holds the speed constant ("a constant acceleration nullifies
             // rolling resistance"): the powertrain turns each wheel at the speed at which
@@ -281,7 +292,10 @@ impl<'a> Simulation<'a> {
             travel_sign: scenario.travel.sign(),
             lane_offset_m: scenario.lane_offset_m,
             intended_speed_m_s: speed,
-            free_rolling,
+            braking: scenario
+                .driver
+                .map(|d| (d.reaction_time_s, d.deceleration_m_s2)),
+            zero_force_slip,
             mass_kg: m,
             yaw_inertia_kg_m2: v.yaw_inertia_kg_m2,
             cg_to_front_m: lf,
@@ -299,7 +313,6 @@ impl<'a> Simulation<'a> {
             low_speed_m_s: low_speed,
             wheel_xy_m,
             static_load_n,
-            wheel_speed_m_s,
             window,
         };
 
@@ -329,6 +342,8 @@ impl<'a> Simulation<'a> {
             state: State {
                 u_m_s: speed,
                 heading_sin_cos: [0.0, 1.0],
+                wheel_speed_m_s,
+                free_rolling,
                 ..State::default()
             },
             diag: Diagnostics::default(),
@@ -447,6 +462,23 @@ impl<'a> Simulation<'a> {
         let k = &self.k;
         let st = &mut self.state;
         let road_lane = [s * felt[0], s * felt[1]];
+        if let (Some((reaction_s, decel)), false) = (k.braking, st.free_rolling) {
+            // The braking driver: the speed the wheels are held at falls at the asked
+            // deceleration; once it is zero and the vehicle has stopped (below the
+            // low-speed threshold) the brakes are released and the vehicle is at rest,
+            // free rolling against rolling resistance (Eq. 9) as in the paper.
+            let t_run = (self.step + 1) as f64 * k.dt_s;
+            let v = (k.intended_speed_m_s - decel * (t_run - reaction_s).max(0.0)).max(0.0);
+            if v == 0.0 && st.u_m_s.abs() < k.low_speed_m_s {
+                st.free_rolling = true;
+            } else {
+                // At v = 0 the brakes hold the wheels until the vehicle has stopped.
+                let den = (v * v + k.low_speed_m_s * k.low_speed_m_s).sqrt();
+                for (ws, slip) in st.wheel_speed_m_s.iter_mut().zip(k.zero_force_slip) {
+                    *ws = v + slip * den;
+                }
+            }
+        }
 
         // 2. Ground-body transfer (section 4), lane frame; rotate into the vehicle frame.
         let mut transferred_lane = [0.0; 2];
@@ -544,10 +576,10 @@ impl<'a> Simulation<'a> {
             let den = (vx * vx + v_low2).sqrt();
             // tan(alpha) is what the Magic Formula takes (Pacejka 4.E3).
             let tan_alpha = vy / den;
-            let kappa = if k.free_rolling {
+            let kappa = if st.free_rolling {
                 0.0
             } else {
-                (k.wheel_speed_m_s[i] - vx) / den
+                (st.wheel_speed_m_s[i] - vx) / den
             };
             self.diag.tan_slip_angle[i] = tan_alpha;
             self.diag.slip_ratio[i] = kappa;
@@ -579,14 +611,14 @@ impl<'a> Simulation<'a> {
                     lat.aligning_torque_n_m,
                 )
             };
-            let (mut fx, mut dfx_dvx) = if k.free_rolling {
+            let (mut fx, mut dfx_dvx) = if st.free_rolling {
                 (0.0, 0.0)
             } else {
                 let lon = self.tyre.longitudinal(n, kappa);
-                let dkappa_dvx = -1.0 / den - (k.wheel_speed_m_s[i] - vx) * vx / (den * den * den);
+                let dkappa_dvx = -1.0 / den - (st.wheel_speed_m_s[i] - vx) * vx / (den * den * den);
                 (lon.force_n, lon.stiffness_n * dkappa_dvx)
             };
-            if k.free_rolling {
+            if st.free_rolling {
                 // Eq. (9): rolling resistance against the motion, for a vehicle at rest;
                 // the regularised sign vx / sqrt(vx^2 + v_low^2) keeps it smooth.
                 let c = k.rolling_resistance * n;
@@ -708,7 +740,17 @@ impl<'a> Simulation<'a> {
     }
 
     fn longitudinal_deviation_m(&self) -> f64 {
-        self.state.along_m - self.k.intended_speed_m_s * self.step as f64 * self.k.dt_s
+        let t = self.step as f64 * self.k.dt_s;
+        let v0 = self.k.intended_speed_m_s;
+        // The intended path: constant speed, or the braking driver's stopping profile.
+        let intended = match self.k.braking {
+            None => v0 * t,
+            Some((reaction_s, decel)) => {
+                let braking = (t - reaction_s).clamp(0.0, v0 / decel);
+                v0 * t.min(reaction_s) + v0 * braking - 0.5 * decel * braking * braking
+            }
+        };
+        self.state.along_m - intended
     }
 
     /// Updates the running summary with the state at record time `t`.

@@ -90,6 +90,22 @@ pub struct Scenario {
     /// assumes a linear bridge.
     #[serde(default = "unit_scale")]
     pub excitation_scale: f64,
+    /// The driver (beyond the paper, default none: the speed is held, as in the paper).
+    #[serde(default)]
+    pub driver: Option<DriverBraking>,
+}
+
+/// A driver who, `reaction_time_s` after the run starts (the shaking is felt), brakes at a
+/// constant `deceleration_m_s2` to a stop; from then on the vehicle is at rest and rolling
+/// resistance (Eq. 9) applies as in the paper.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DriverBraking {
+    /// From the start of the run to the start of braking [s], >= 0 (about 1-1.5 s).
+    pub reaction_time_s: f64,
+    /// Deceleration the driver asks of the tyres [m/s^2], in (0, 10] (3-4: firm,
+    /// 7-8: emergency braking on dry asphalt).
+    pub deceleration_m_s2: f64,
 }
 
 fn unit_scale() -> f64 {
@@ -110,6 +126,7 @@ impl Scenario {
             duration_s: None,
             window: SummaryWindow::default(),
             excitation_scale: 1.0,
+            driver: None,
         }
     }
 
@@ -127,6 +144,17 @@ impl Scenario {
         }
         finite("scenario.lane_offset_m", self.lane_offset_m)?;
         finite("scenario.start_time_s", self.start_time_s)?;
+        if let Some(d) = self.driver {
+            non_negative("scenario.driver.reaction_time_s", d.reaction_time_s)?;
+            let a = d.deceleration_m_s2;
+            if !(a.is_finite() && a > 0.0 && a <= 10.0) {
+                return Err(SimError::invalid(
+                    "scenario.driver.deceleration_m_s2",
+                    a,
+                    "a deceleration in (0, 10] m/s^2",
+                ));
+            }
+        }
         let scale = self.excitation_scale;
         if !(scale.is_finite() && (0.0..=100.0).contains(&scale)) {
             return Err(SimError::invalid(

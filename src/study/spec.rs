@@ -201,6 +201,9 @@ pub struct StudySpec {
     /// Length of every run [s] (default: to the end of the excitation).
     #[serde(default)]
     pub duration_s: Option<f64>,
+    /// A driver who brakes to a stop, in every run (default none: speeds are held).
+    #[serde(default)]
+    pub driver: Option<crate::sim::DriverBraking>,
 }
 
 /// One run of a study, resolved.
@@ -275,6 +278,7 @@ impl StudySpec {
         let base = |vehicle: VehicleParams, origin: Origin, speed: f64| {
             let mut s = Scenario::new(vehicle, origin, speed);
             s.duration_s = self.duration_s;
+            s.driver = self.driver;
             if let Some(w) = self.window {
                 s.window = w;
             }
