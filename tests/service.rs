@@ -1717,7 +1717,8 @@ fn studies_scale_to_target_pgas_fit_fragility_and_cancel(backend: Backend) {
     let c = client();
     let body = json!({"sweeps": [{"vehicles": ["bus"], "speeds_m_s": [0.0, 20.0], "origins": {"nodes": [10, 30, 46, 60, 80]},
                                   "pga": {"targets_m_s2": {"from": 1.0, "to": 13.0, "step": 2.0}}}],
-                      "duration_s": 15.0, "lane_width_m": 3.0});
+                      "duration_s": 15.0, "lane_width_m": 3.0,
+                      "history": {"runs": [3], "decimation": 4, "channels": ["felt_accel_y_m_s2", "lat_disp_rel_m"]}});
     let r = c.post(s.url("/v1/studies")).json(&body).send().unwrap();
     assert_eq!(r.status().as_u16(), 202);
     let job: Value = r.json().unwrap();
@@ -1733,6 +1734,45 @@ fn studies_scale_to_target_pgas_fit_fragility_and_cancel(backend: Backend) {
     assert_eq!(f["runs"], 70);
     let median = f["fit"]["Ok"]["median"].as_f64().unwrap();
     assert!(median > 1.0 && median < 13.0, "{f}");
+    // The run that kept its time histories: its channels, and the felt excitation as a
+    // plot titled with vehicle, speed, origin, PGA and earthquake.
+    let h = get_json(&c, &s, format!("/v1/simulations/{id}/runs/3/history"));
+    assert_eq!(h.as_object().unwrap().len(), 3, "t_s and two channels");
+    let summary = &get_json(&c, &s, format!("/v1/studies/{id}/runs?after=2&limit=1"))["runs"][0];
+    assert_eq!(summary["run"], 3);
+    let peak = h["lat_disp_rel_m"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap().abs())
+        .fold(0.0, f64::max);
+    assert!(
+        peak <= summary["summary"]["max_lateral_displacement"]["value"]
+            .as_f64()
+            .unwrap()
+            + 1e-12
+    );
+    let svg = c
+        .get(s.url(&format!("/v1/simulations/{id}/runs/3/history")))
+        .header("accept", "image/svg+xml")
+        .send()
+        .unwrap()
+        .text()
+        .unwrap();
+    assert!(
+        svg.contains("bus at 0 m/s from") && svg.contains("bundled example"),
+        "{}",
+        &svg[..svg.len().min(800)]
+    );
+    let r = c
+        .get(s.url(&format!("/v1/simulations/{id}/runs/4/history")))
+        .send()
+        .unwrap();
+    assert_eq!(
+        r.status().as_u16(),
+        404,
+        "only the runs asked for keep histories"
+    );
     let pga = get_json(&c, &s, format!("/v1/studies/{id}/curves?axis=pga"));
     assert_eq!(pga["curves"].as_array().unwrap().len(), 10);
     assert!((pga["curves"][0]["points"][6]["x"].as_f64().unwrap() - 13.0).abs() < 1e-9);

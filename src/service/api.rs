@@ -549,7 +549,7 @@ async fn history(
     axum::extract::Query(query): axum::extract::Query<HistoryQuery>,
     headers: HeaderMap,
 ) -> Result<Response, ApiError> {
-    find(&state, &id, &tenant).await?;
+    let job = find(&state, &id, &tenant).await?;
     let (names, columns) = state.shared.store.run_history(&id, index).await?.ok_or_else(|| {
         ApiError::NotFound(format!(
             "no time histories of run {index} of simulation {id} (ask for them with \"history\" when submitting)"
@@ -584,7 +584,7 @@ async fn history(
             .iter()
             .map(|&i| (names[i].clone(), pick(&columns[i + 1])))
             .collect();
-        let title = format!("Run {index} of simulation {id}");
+        let title = studies::run_title(&state, &job, index, &tenant).await?;
         let svg = crate::plot::history_svg(&title, &pick(&columns[0]), &chosen)
             .map_err(ApiError::Internal)?;
         return Ok(([(header::CONTENT_TYPE, "image/svg+xml")], svg).into_response());

@@ -37,6 +37,12 @@ pub struct StudyRequest {
     #[serde(default)]
     #[schema(value_type = Option<Object>)]
     pub solver: Option<SolverOptions>,
+    /// Time histories of chosen runs (default none: summaries only):
+    /// `{"runs": [0, 17], "decimation": 10, "channels": ["lat_disp_rel_m", ...]}`, read
+    /// at `/v1/simulations/{id}/runs/{index}/history`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<Object>)]
+    pub history: Option<StudyHistory>,
     /// The study: `paper` (`fig6`, `speed_sweep`, `origin_sweep`), `paper_vehicles`,
     /// `sweeps` (products of `vehicles`, `speeds_m_s`, `origins`, `travels`,
     /// `lane_offsets_m`, `fields`, `pga`), `runs` (a traffic snapshot), `lane_width_m`,
@@ -46,12 +52,52 @@ pub struct StudyRequest {
     pub spec: StudySpec,
 }
 
+/// Which runs of a study keep time histories.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StudyHistory {
+    /// Run indices (at most 100).
+    pub runs: Vec<usize>,
+    /// Keep every n-th step (default 10).
+    #[serde(default = "ten")]
+    pub decimation: usize,
+    /// Channel names (default: all).
+    #[serde(default)]
+    pub channels: Option<Vec<String>>,
+}
+
+fn ten() -> usize {
+    10
+}
+
+impl StudyHistory {
+    /// The solver's request, checked against the study's `runs` runs.
+    fn request(&self, runs: usize) -> Result<crate::sim::HistoryRequest, String> {
+        if self.runs.len() > 100 {
+            return Err(format!(
+                "history.runs: {} runs; at most 100 keep time histories",
+                self.runs.len()
+            ));
+        }
+        if let Some(bad) = self.runs.iter().find(|&&i| i >= runs) {
+            return Err(format!(
+                "history.runs: {bad} is not a run of this study (it has {runs})"
+            ));
+        }
+        super::request::HistorySpec {
+            decimation: self.decimation,
+            channels: self.channels.clone(),
+        }
+        .request()
+    }
+}
+
 fn example_only() -> Vec<FieldRef> {
     vec![FieldRef::Named(super::request::NamedField::Example)]
 }
 
 // By hand rather than with `#[serde(flatten)]`, which would let unknown keys through:
-// `fields` and `solver` are taken out, and the rest must be exactly a study.
+// `fields`, `solver` and `history` are taken out, and the rest must be exactly a study.
 impl<'de> Deserialize<'de> for StudyRequest {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
         use serde::de::Error;
@@ -68,11 +114,18 @@ impl<'de> Deserialize<'de> for StudyRequest {
             .transpose()
             .map_err(|e| D::Error::custom(format!("solver: {e}")))?
             .flatten();
+        let history = map
+            .remove("history")
+            .map(serde_json::from_value::<Option<StudyHistory>>)
+            .transpose()
+            .map_err(|e| D::Error::custom(format!("history: {e}")))?
+            .flatten();
         let spec =
             serde_json::from_value(serde_json::Value::Object(map)).map_err(D::Error::custom)?;
         Ok(StudyRequest {
             fields,
             solver,
+            history,
             spec,
         })
     }
@@ -282,7 +335,47 @@ pub(super) async fn run_study(
         }
         error
     };
-    let (computed, store_error) = tokio::join!(compute, writer);
+    let (computed, mut store_error) = tokio::join!(compute, writer);
+    // The runs that keep time histories run again with a recorder (the same summary,
+    // bit for bit), once the study is otherwise complete.
+    if let (Some(h), None, false) = (
+        &request.history,
+        &store_error,
+        stop.load(std::sync::atomic::Ordering::SeqCst),
+    ) {
+        let wanted = h.request(runs.len()).ok();
+        for &i in h.runs.iter().filter(|_| wanted.is_some()) {
+            let (all, fields, wanted) = (runs.clone(), fields.clone(), wanted.clone());
+            let run = shared
+                .solver
+                .run(move || {
+                    let r = &all[i];
+                    crate::sim::simulate(&fields[r.field], &r.scenario, &options, wanted.as_ref())
+                })
+                .await;
+            match run {
+                Some(Ok(out)) => {
+                    let summary = serde_json::to_string(&out.summary).unwrap_or_default();
+                    if let Err(e) = shared
+                        .store
+                        .put_run(&id, i, &summary, Some(&out.history), runs.len())
+                        .await
+                    {
+                        store_error = Some(format!("storing the time histories of run {i}: {e}"));
+                        break;
+                    }
+                }
+                Some(Err(e)) => {
+                    store_error = Some(format!("run {i}: {e}"));
+                    break;
+                }
+                None => {
+                    store_error = Some(format!("run {i} panicked (a bug: the log has the cause)"));
+                    break;
+                }
+            }
+        }
+    }
     watcher.abort();
     let failure = failure.lock().map(|f| f.clone()).unwrap_or_default();
     let outcome = if computed.is_none() {
@@ -546,36 +639,75 @@ pub async fn study_ranking(
     )
 }
 
-/// Names of a study's fields for titles and legends: the ground motion's name, and the
-/// bridge response's.
+/// A field's name for titles and legends: the ground motion's name, on the bridge
+/// response's.
+pub(super) async fn field_name(state: &ApiState, field: &FieldRef) -> Result<String, ApiError> {
+    Ok(match field.inputs() {
+        None => "bundled example".to_owned(),
+        Some((gm, br)) => {
+            let gm_name = state
+                .shared
+                .store
+                .ground_motion(gm)
+                .await?
+                .map_or_else(|| gm.to_owned(), |g| g.0.name);
+            match br {
+                None => format!("{gm_name} (road)"),
+                Some(br) => {
+                    let br_name = state
+                        .shared
+                        .store
+                        .bridge_response(br)
+                        .await?
+                        .map_or_else(|| br.to_owned(), |b| b.0.name);
+                    format!("{gm_name} on {br_name}")
+                }
+            }
+        }
+    })
+}
+
 async fn field_names(state: &ApiState, request: &StudyRequest) -> Result<Vec<String>, ApiError> {
     let mut names = Vec::new();
     for f in &request.fields {
-        names.push(match f.inputs() {
-            None => "bundled example".to_owned(),
-            Some((gm, br)) => {
-                let gm_name = state
-                    .shared
-                    .store
-                    .ground_motion(gm)
-                    .await?
-                    .map_or_else(|| gm.to_owned(), |g| g.0.name);
-                match br {
-                    None => format!("{gm_name} (road)"),
-                    Some(br) => {
-                        let br_name = state
-                            .shared
-                            .store
-                            .bridge_response(br)
-                            .await?
-                            .map_or_else(|| br.to_owned(), |b| b.0.name);
-                        format!("{gm_name} on {br_name}")
-                    }
-                }
-            }
-        });
+        names.push(field_name(state, f).await?);
     }
     Ok(names)
+}
+
+/// The title of a run's time-history plot: vehicle, speed, origin, earthquake and bridge.
+pub(super) async fn run_title(
+    state: &ApiState,
+    job: &Job,
+    index: i64,
+    tenant: &str,
+) -> Result<String, ApiError> {
+    if job.kind == "study" {
+        let (_, request, runs) = study_of(state, &job.id, tenant).await?;
+        let Some(r) = runs.get(index as usize) else {
+            return Ok(format!("Run {index} of study {}", job.id));
+        };
+        let name = field_name(state, &request.fields[r.field]).await?;
+        let s = &r.scenario;
+        return Ok(format!(
+            "{} at {} m/s from {:.0} m, PGA {:.2} m/s² — {name} (study run {index})",
+            s.vehicle.name, s.speed_m_s, r.origin_chainage_m, r.pga_m_s2
+        ));
+    }
+    let request: super::request::SimulationRequest =
+        serde_json::from_str(&job.request).map_err(|e| ApiError::Internal(e.to_string()))?;
+    let name = field_name(state, &request.field).await?;
+    let Some(run) = request.vehicles.get(index as usize) else {
+        return Ok(format!("Run {index} — {name}"));
+    };
+    let vehicle = match &run.vehicle {
+        VehicleSpec::Preset(p) => p.clone(),
+        VehicleSpec::Custom(p) => p.name.clone(),
+    };
+    Ok(format!(
+        "{vehicle} at {} m/s — {name} (run {index})",
+        run.speed_m_s
+    ))
 }
 
 /// `GET /v1/studies/{id}/plots/{plot}`: `speed.svg`, `origin.svg`, `pga.svg` (Fig. 6
