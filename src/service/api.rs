@@ -413,18 +413,24 @@ async fn cancel(
     Path(id): Path<String>,
 ) -> Result<Response, ApiError> {
     let job = find(&state, &id, &tenant).await?;
+    cancel_job(&state, job).await
+}
+
+/// Asks a simulation or a study to stop (409 once it has ended).
+pub(super) async fn cancel_job(state: &ApiState, job: Job) -> Result<Response, ApiError> {
+    let (id, what) = (job.id.as_str(), job.kind.as_str());
     if matches!(job.state, JobState::Succeeded | JobState::Failed) {
         return Err(ApiError::Conflict(format!(
-            "simulation {id} has already ended ({:?})",
+            "{what} {id} has already ended ({:?})",
             job.state
         )));
     }
     let job = state
         .shared
         .store
-        .cancel(&id)
+        .cancel(id)
         .await?
-        .ok_or_else(|| ApiError::NotFound(format!("no simulation {id}")))?;
+        .ok_or_else(|| ApiError::NotFound(format!("no {what} {id}")))?;
     Ok((StatusCode::ACCEPTED, Json(job_out(job))).into_response())
 }
 

@@ -19,7 +19,7 @@ use super::api::{check_inputs, find, job_out, json_error, ApiState, JobOut};
 use super::auth::Tenant;
 use super::error::ApiError;
 use super::request::FieldRef;
-use super::store::{Job, JobState};
+use super::store::Job;
 use super::worker::{end_job, fail, stop_watcher, FieldError, Shared};
 use crate::sim::{ExcitationField, RiskSummary, SolverOptions};
 use crate::study::{self, Axis, RunMeasures, StudyRun, StudySpec, VehicleSpec};
@@ -775,17 +775,5 @@ pub async fn cancel_study(
     if job.kind != "study" {
         return Err(ApiError::NotFound(format!("no study {id}")));
     }
-    if matches!(job.state, JobState::Succeeded | JobState::Failed) {
-        return Err(ApiError::Conflict(format!(
-            "study {id} has already ended ({:?})",
-            job.state
-        )));
-    }
-    let job = state
-        .shared
-        .store
-        .cancel(&id)
-        .await?
-        .ok_or_else(|| ApiError::NotFound(format!("no study {id}")))?;
-    Ok((StatusCode::ACCEPTED, Json(job_out(job))).into_response())
+    super::api::cancel_job(&state, job).await
 }
