@@ -259,6 +259,37 @@ async fn submit(
             FieldError::Store(e) => e.into(),
         })?;
     let scenarios = request.scenarios(&field).map_err(ApiError::BadRequest)?;
+    let text = serde_json::to_string(&request).map_err(|e| ApiError::Internal(e.to_string()))?;
+    let inputs = request.field.inputs();
+    let job = NewJob {
+        kind: "simulation",
+        request: &text,
+        runs: scenarios.len(),
+        inputs: inputs.as_slice(),
+    };
+    enqueue(&state, &headers, job, &tenant).await
+}
+
+/// A checked job, ready to be queued.
+pub(super) struct NewJob<'a> {
+    /// `simulation` or `study`.
+    pub kind: &'static str,
+    /// The request as stored (JSON).
+    pub request: &'a str,
+    /// How many runs it holds.
+    pub runs: usize,
+    /// The stored inputs it uses.
+    pub inputs: &'a [(&'a str, Option<&'a str>)],
+}
+
+/// Queues a job: honours `Idempotency-Key` (a retry gets the first job, 200) and the
+/// queue depth (503); the job is in the database before the 202 is sent.
+pub(super) async fn enqueue(
+    state: &ApiState,
+    headers: &HeaderMap,
+    new: NewJob<'_>,
+    tenant: &str,
+) -> Result<Response, ApiError> {
     let key = headers
         .get("idempotency-key")
         .map(|v| {
@@ -270,24 +301,20 @@ async fn submit(
     if queued >= state.queue_depth {
         return Err(ApiError::QueueFull(queued));
     }
-    let text = serde_json::to_string(&request).map_err(|e| ApiError::Internal(e.to_string()))?;
-    // The job is in the database before the 202 is sent.
     let (job, created) = state
         .shared
         .store
-        .insert_job(
-            "simulation",
-            &text,
-            scenarios.len(),
-            key,
-            request.field.inputs().as_slice(),
-            &tenant,
-        )
+        .insert_job(new.kind, new.request, new.runs, key, new.inputs, tenant)
         .await?;
     if created {
         state.shared.wake.notify_one();
     }
-    let location = format!("/v1/simulations/{}", job.id);
+    let collection = if new.kind == "study" {
+        "studies"
+    } else {
+        "simulations"
+    };
+    let location = format!("/v1/{collection}/{}", job.id);
     let code = if created {
         StatusCode::ACCEPTED
     } else {

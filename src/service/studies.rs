@@ -8,14 +8,14 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use axum::extract::{Path, Query, State};
-use axum::http::{header, StatusCode};
+use axum::http::header;
 use axum::response::{IntoResponse, Response};
 use axum::Json;
 use serde::{Deserialize, Serialize};
 use serde_json::json;
 use tokio::sync::watch;
 
-use super::api::{check_inputs, find, job_out, json_error, ApiState, JobOut};
+use super::api::{check_inputs, enqueue, find, job_out, json_error, ApiState, JobOut, NewJob};
 use super::auth::Tenant;
 use super::error::ApiError;
 use super::request::FieldRef;
@@ -221,35 +221,16 @@ pub async fn submit_study(
         .await
         .map_err(ApiError::BadRequest)?;
     let runs = expand(&request, &fields).map_err(ApiError::BadRequest)?;
-    let key = headers
-        .get("idempotency-key")
-        .map(|v| {
-            v.to_str()
-                .map_err(|_| ApiError::BadRequest("Idempotency-Key: not visible ASCII".into()))
-        })
-        .transpose()?;
-    let queued = state.shared.store.queued_count().await?;
-    if queued >= state.queue_depth {
-        return Err(ApiError::QueueFull(queued));
-    }
     let text = serde_json::to_string(&request).map_err(|e| ApiError::Internal(e.to_string()))?;
     let inputs: Vec<(&str, Option<&str>)> =
         request.fields.iter().filter_map(FieldRef::inputs).collect();
-    let (job, created) = state
-        .shared
-        .store
-        .insert_job("study", &text, runs.len(), key, &inputs, &tenant)
-        .await?;
-    if created {
-        state.shared.wake.notify_one();
-    }
-    let location = format!("/v1/studies/{}", job.id);
-    let code = if created {
-        StatusCode::ACCEPTED
-    } else {
-        StatusCode::OK
+    let job = NewJob {
+        kind: "study",
+        request: &text,
+        runs: runs.len(),
+        inputs: &inputs,
     };
-    Ok((code, [(header::LOCATION, location)], Json(job_out(job))).into_response())
+    enqueue(&state, &headers, job, &tenant).await
 }
 
 /// Runs a claimed study: every run not yet stored, in parallel on the solver threads,
