@@ -7,177 +7,18 @@
 //! database). Without a reachable PostgreSQL the `postgres` tests skip with a message, unless
 //! `QUAKEDRIVE_REQUIRE_POSTGRES` is set (as CI does), when they fail.
 
-use std::io::{BufRead, BufReader};
+mod common;
+
 use std::path::Path;
-use std::process::{Child, Command, Stdio};
+use std::process::Command;
 use std::time::{Duration, Instant};
+
+use common::{client, get_json, wait_for, Backend, Db, Server};
 
 use quakedrive::example::example_field;
 use quakedrive::sim::{simulate, Origin, Preset, Scenario, SolverOptions, VehicleParams};
 use reqwest::blocking::Client;
 use serde_json::{json, Value};
-
-struct Server {
-    child: Child,
-    base: String,
-}
-
-impl Server {
-    /// In the development mode (no API keys needed).
-    fn start(db: &Db, extra: &[&str]) -> Server {
-        let mut args = vec!["--allow-anonymous"];
-        args.extend_from_slice(extra);
-        Server::start_with_keys(db, &args)
-    }
-
-    /// Requiring API keys.
-    fn start_with_keys(db: &Db, extra: &[&str]) -> Server {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_quakedrive"))
-            .args(["serve", "--listen", "127.0.0.1:0"])
-            .args(db.args())
-            .args(extra)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::null())
-            .spawn()
-            .expect("the binary starts");
-        let mut line = String::new();
-        BufReader::new(child.stdout.take().unwrap())
-            .read_line(&mut line)
-            .unwrap();
-        let base = line
-            .trim()
-            .strip_prefix("listening on ")
-            .expect("first line names the address")
-            .to_owned();
-        Server { child, base }
-    }
-
-    fn url(&self, path: &str) -> String {
-        format!("{}{path}", self.base)
-    }
-
-    fn kill(mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-
-    /// SIGTERM, then waits for the process to exit; returns how long that took and
-    /// whether it exited cleanly.
-    fn terminate(mut self) -> (Duration, bool) {
-        let asked = Instant::now();
-        let sent = Command::new("kill")
-            .args(["-TERM", &self.child.id().to_string()])
-            .status()
-            .unwrap();
-        assert!(sent.success());
-        let status = self.child.wait().unwrap();
-        (asked.elapsed(), status.success())
-    }
-}
-
-impl Drop for Server {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
-/// The database engines the service runs on.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Backend {
-    Sqlite,
-    Postgres,
-}
-
-/// A fresh database for one test: a temporary directory (the SQLite file, or just the
-/// test's files) and, on PostgreSQL, a database of its own, dropped at the end.
-struct Db {
-    dir: tempfile::TempDir,
-    postgres: Option<(String, String)>,
-}
-
-fn postgres_admin_url() -> String {
-    std::env::var("QUAKEDRIVE_TEST_POSTGRES")
-        .unwrap_or_else(|_| "postgres://postgres@127.0.0.1:5432/postgres".to_owned())
-}
-
-fn on_postgres<T>(
-    work: impl std::future::Future<Output = Result<T, sqlx::Error>>,
-) -> Result<T, sqlx::Error> {
-    tokio::runtime::Builder::new_current_thread()
-        .enable_all()
-        .build()
-        .unwrap()
-        .block_on(work)
-}
-
-impl Db {
-    /// `None` (after saying why) when PostgreSQL is asked for and cannot be reached.
-    fn new(backend: Backend) -> Option<Db> {
-        let dir = tempfile::tempdir().unwrap();
-        if backend == Backend::Sqlite {
-            return Some(Db {
-                dir,
-                postgres: None,
-            });
-        }
-        let admin = postgres_admin_url();
-        let name = format!("quakedrive_test_{}", uuid::Uuid::new_v4().simple());
-        let created = on_postgres(async {
-            use sqlx::Connection;
-            let mut conn = sqlx::PgConnection::connect(&admin).await?;
-            sqlx::Executor::execute(&mut conn, format!("CREATE DATABASE {name}").as_str()).await?;
-            conn.close().await
-        });
-        match created {
-            Ok(()) => {
-                let (base, _) = admin.rsplit_once('/').expect("the URL names a database");
-                Some(Db {
-                    dir,
-                    postgres: Some((admin.clone(), format!("{base}/{name}"))),
-                })
-            }
-            Err(e) if std::env::var_os("QUAKEDRIVE_REQUIRE_POSTGRES").is_some() => {
-                panic!("PostgreSQL at {admin} is required (QUAKEDRIVE_REQUIRE_POSTGRES) but: {e}")
-            }
-            Err(e) => {
-                eprintln!("skipped: no PostgreSQL at {admin} ({e}); set QUAKEDRIVE_TEST_POSTGRES to test on one");
-                None
-            }
-        }
-    }
-
-    fn path(&self) -> &Path {
-        self.dir.path()
-    }
-
-    /// The server's flags for this database.
-    fn args(&self) -> Vec<String> {
-        let mut args = vec!["--data-dir".to_owned(), self.path().display().to_string()];
-        if let Some((_, url)) = &self.postgres {
-            args.extend(["--database-url".to_owned(), url.clone()]);
-        }
-        args
-    }
-}
-
-impl Drop for Db {
-    fn drop(&mut self) {
-        if let Some((admin, url)) = &self.postgres {
-            let name = url.rsplit('/').next().unwrap_or_default().to_owned();
-            let _ = on_postgres(async {
-                use sqlx::Connection;
-                let mut conn = sqlx::PgConnection::connect(admin).await?;
-                sqlx::Executor::execute(
-                    &mut conn,
-                    format!("DROP DATABASE IF EXISTS {name} WITH (FORCE)").as_str(),
-                )
-                .await?;
-                conn.close().await
-            });
-        }
-    }
-}
 
 /// Runs each test on both engines: `sqlite::name` and `postgres::name`.
 macro_rules! on_both_backends {
@@ -191,37 +32,9 @@ macro_rules! on_both_backends {
     };
 }
 
-/// GET `path` and parse the JSON answer.
-fn get_json(c: &Client, s: &Server, path: impl AsRef<str>) -> Value {
-    c.get(s.url(path.as_ref())).send().unwrap().json().unwrap()
-}
-
-fn client() -> Client {
-    Client::builder()
-        .timeout(Duration::from_secs(30))
-        .build()
-        .unwrap()
-}
-
 fn submit(c: &Client, s: &Server, body: &Value) -> (u16, Value) {
     let r = c.post(s.url("/v1/simulations")).json(body).send().unwrap();
     (r.status().as_u16(), r.json().unwrap())
-}
-
-fn wait_for(c: &Client, s: &Server, id: &str, state: &str, limit: Duration) -> Value {
-    let start = Instant::now();
-    loop {
-        let job: Value = get_json(c, s, format!("/v1/simulations/{id}"));
-        if job["state"] == state {
-            return job;
-        }
-        assert!(
-            start.elapsed() < limit,
-            "job {id} still {} after {limit:?}",
-            job["state"]
-        );
-        std::thread::sleep(Duration::from_millis(50));
-    }
 }
 
 fn a_simulation_goes_from_submission_to_result(backend: Backend) {
@@ -411,7 +224,9 @@ fn a_full_queue_answers_503_with_retry_after(backend: Backend) {
 
 fn jobs_survive_a_crash_of_the_server(backend: Backend) {
     let Some(db) = Db::new(backend) else { return };
-    let s = Server::start(&db, &["--workers", "2"]);
+    // On PostgreSQL the killed process's shards wait for their lease to expire (other
+    // processes may share the database); on SQLite they are queued again at the start.
+    let s = Server::start(&db, &["--workers", "2", "--lease-s", "2"]);
     let c = client();
     let mut ids = Vec::new();
     for speed in [0.0, 10.0, 20.0] {
@@ -423,7 +238,7 @@ fn jobs_survive_a_crash_of_the_server(backend: Backend) {
     }
     wait_for(&c, &s, &ids[0], "running", Duration::from_secs(20));
     s.kill(); // SIGKILL: no chance to clean up
-    let s = Server::start(&db, &["--workers", "2"]);
+    let s = Server::start(&db, &["--workers", "2", "--lease-s", "2"]);
     let field = example_field();
     for (id, speed) in ids.iter().zip([0.0, 10.0, 20.0]) {
         let job = wait_for(&c, &s, id, "succeeded", Duration::from_secs(120));
@@ -889,7 +704,7 @@ fn the_event_stream_follows_a_job_to_its_end_and_metrics_count_it(backend: Backe
         "{metrics}"
     );
     assert!(
-        metrics.contains("quakedrive_job_duration_seconds_count 1"),
+        metrics.contains("quakedrive_shard_duration_seconds_count 1"),
         "{metrics}"
     );
     assert!(metrics.contains("quakedrive_workers_alive 1"), "{metrics}");

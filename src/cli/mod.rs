@@ -34,6 +34,86 @@ struct Cli {
 
 // Parsed once per process: the size of the variants does not matter.
 #[allow(clippy::large_enum_variant)]
+/// The service's settings.
+#[derive(Debug, clap::Args)]
+struct ServeArgs {
+    /// Address to listen on (port 0: any free port; the first line on stdout says which).
+    #[arg(long, env = "QUAKEDRIVE_LISTEN", default_value = "127.0.0.1:8080")]
+    listen: std::net::SocketAddr,
+    /// Directory of the embedded database (created when missing).
+    #[arg(long, env = "QUAKEDRIVE_DATA_DIR", default_value = "quakedrive-data")]
+    data_dir: PathBuf,
+    /// Database URL, e.g. postgres://user@host:5432/quakedrive (default: the
+    /// embedded SQLite database in --data-dir).
+    #[arg(long, env = "DATABASE_URL")]
+    database_url: Option<String>,
+    /// Jobs run at the same time (default: the number of cores).
+    #[arg(long, env = "QUAKEDRIVE_WORKERS")]
+    workers: Option<usize>,
+    /// Queued jobs accepted before submissions are answered 503.
+    #[arg(long, env = "QUAKEDRIVE_QUEUE_DEPTH", default_value_t = 10_000)]
+    queue_depth: u64,
+    /// Largest upload (request body) [MiB].
+    #[arg(long, env = "QUAKEDRIVE_UPLOAD_LIMIT_MIB", default_value_t = 256)]
+    upload_limit_mib: usize,
+    /// Development mode: accept requests without an API key (as tenant
+    /// `anonymous`); refused unless --listen is a loopback address.
+    #[arg(long, env = "QUAKEDRIVE_ALLOW_ANONYMOUS")]
+    allow_anonymous: bool,
+    /// Origin a browser dashboard may call from (CORS), e.g. https://dash.example;
+    /// repeat for several.
+    #[arg(
+        long = "cors-origin",
+        env = "QUAKEDRIVE_CORS_ORIGINS",
+        value_delimiter = ','
+    )]
+    cors_origins: Vec<String>,
+    /// Longest time to produce a response [s] (408 beyond).
+    #[arg(long, env = "QUAKEDRIVE_REQUEST_TIMEOUT_S", default_value_t = 60)]
+    request_timeout_s: u64,
+    /// Requests handled at once; beyond, 503 with Retry-After.
+    #[arg(long, env = "QUAKEDRIVE_MAX_REQUESTS", default_value_t = 512)]
+    max_requests: usize,
+    /// Uploads parsed at once; beyond, 503 with Retry-After.
+    #[arg(long, env = "QUAKEDRIVE_MAX_UPLOADS", default_value_t = 4)]
+    max_uploads: usize,
+    /// On SIGTERM or Ctrl-C, seconds running jobs may take to finish before they are
+    /// interrupted and queued again for the next start.
+    #[arg(long, env = "QUAKEDRIVE_SHUTDOWN_GRACE_S", default_value_t = 30)]
+    shutdown_grace_s: u64,
+    /// Log as JSON lines (for log collectors) instead of text.
+    #[arg(long, env = "QUAKEDRIVE_LOG_JSON")]
+    log_json: bool,
+    #[command(flatten)]
+    scale_out: ScaleOutArgs,
+}
+
+/// How processes share the work (docs/deploy.md).
+#[derive(Debug, clap::Args)]
+struct ScaleOutArgs {
+    /// What this process does: `api` (accept and read), `worker` (claim and run; serves
+    /// only /healthz, /readyz and /metrics) or `all`. Separate roles need PostgreSQL.
+    #[arg(long, env = "QUAKEDRIVE_ROLE", value_enum, default_value = "all")]
+    role: crate::service::Role,
+    /// Seconds a worker holds a shard without renewing its lease; a killed worker's
+    /// shards run elsewhere this long after its last heartbeat (every third of it).
+    #[arg(long, env = "QUAKEDRIVE_LEASE_S", default_value_t = 30.0)]
+    lease_s: f64,
+    /// Starts of a shard after which a lost worker (expired lease) or a store failure
+    /// fails its job, with the last error.
+    #[arg(long, env = "QUAKEDRIVE_MAX_ATTEMPTS", default_value_t = 3)]
+    max_attempts: u32,
+    /// Runs per shard of a study (0: from the study's size, at least 64, at most about
+    /// 1000 shards). Set by the API processes.
+    #[arg(long, env = "QUAKEDRIVE_SHARD_RUNS", default_value_t = 0)]
+    shard_runs: usize,
+    /// Seconds between an idle worker's looks for work when no notification came.
+    #[arg(long, env = "QUAKEDRIVE_POLL_S", default_value_t = 2.0)]
+    poll_s: f64,
+}
+
+// Parsed once per process: the size of its variants does not matter.
+#[allow(clippy::large_enum_variant)]
 #[derive(Subcommand)]
 enum Command {
     /// Run a vehicle on the bundled example bridge and synthetic earthquake and print the
@@ -115,55 +195,7 @@ enum Command {
     },
     /// Run the HTTP service on an embedded SQLite database in --data-dir, or on the
     /// PostgreSQL database of --database-url.
-    Serve {
-        /// Address to listen on (port 0: any free port; the first line on stdout says which).
-        #[arg(long, env = "QUAKEDRIVE_LISTEN", default_value = "127.0.0.1:8080")]
-        listen: std::net::SocketAddr,
-        /// Directory of the embedded database (created when missing).
-        #[arg(long, env = "QUAKEDRIVE_DATA_DIR", default_value = "quakedrive-data")]
-        data_dir: PathBuf,
-        /// Database URL, e.g. postgres://user@host:5432/quakedrive (default: the
-        /// embedded SQLite database in --data-dir).
-        #[arg(long, env = "DATABASE_URL")]
-        database_url: Option<String>,
-        /// Jobs run at the same time (default: the number of cores).
-        #[arg(long, env = "QUAKEDRIVE_WORKERS")]
-        workers: Option<usize>,
-        /// Queued jobs accepted before submissions are answered 503.
-        #[arg(long, env = "QUAKEDRIVE_QUEUE_DEPTH", default_value_t = 10_000)]
-        queue_depth: u64,
-        /// Largest upload (request body) [MiB].
-        #[arg(long, env = "QUAKEDRIVE_UPLOAD_LIMIT_MIB", default_value_t = 256)]
-        upload_limit_mib: usize,
-        /// Development mode: accept requests without an API key (as tenant
-        /// `anonymous`); refused unless --listen is a loopback address.
-        #[arg(long, env = "QUAKEDRIVE_ALLOW_ANONYMOUS")]
-        allow_anonymous: bool,
-        /// Origin a browser dashboard may call from (CORS), e.g. https://dash.example;
-        /// repeat for several.
-        #[arg(
-            long = "cors-origin",
-            env = "QUAKEDRIVE_CORS_ORIGINS",
-            value_delimiter = ','
-        )]
-        cors_origins: Vec<String>,
-        /// Longest time to produce a response [s] (408 beyond).
-        #[arg(long, env = "QUAKEDRIVE_REQUEST_TIMEOUT_S", default_value_t = 60)]
-        request_timeout_s: u64,
-        /// Requests handled at once; beyond, 503 with Retry-After.
-        #[arg(long, env = "QUAKEDRIVE_MAX_REQUESTS", default_value_t = 512)]
-        max_requests: usize,
-        /// Uploads parsed at once; beyond, 503 with Retry-After.
-        #[arg(long, env = "QUAKEDRIVE_MAX_UPLOADS", default_value_t = 4)]
-        max_uploads: usize,
-        /// On SIGTERM or Ctrl-C, seconds running jobs may take to finish before they are
-        /// interrupted and queued again for the next start.
-        #[arg(long, env = "QUAKEDRIVE_SHUTDOWN_GRACE_S", default_value_t = 30)]
-        shutdown_grace_s: u64,
-        /// Log as JSON lines (for log collectors) instead of text.
-        #[arg(long, env = "QUAKEDRIVE_LOG_JSON")]
-        log_json: bool,
-    },
+    Serve(ServeArgs),
     /// Print the service's OpenAPI 3.1 document (what `/openapi.json` serves and
     /// `openapi/openapi.json` holds).
     Openapi,
@@ -459,21 +491,23 @@ fn run(cli: Cli) -> Result<(), String> {
             println!("{key}");
             Ok(())
         }
-        Command::Serve {
-            listen,
-            data_dir,
-            database_url,
-            workers,
-            queue_depth,
-            upload_limit_mib,
-            allow_anonymous,
-            cors_origins,
-            request_timeout_s,
-            max_requests,
-            max_uploads,
-            shutdown_grace_s,
-            log_json,
-        } => {
+        Command::Serve(args) => {
+            let ServeArgs {
+                listen,
+                data_dir,
+                database_url,
+                workers,
+                queue_depth,
+                upload_limit_mib,
+                allow_anonymous,
+                cors_origins,
+                request_timeout_s,
+                max_requests,
+                max_uploads,
+                shutdown_grace_s,
+                log_json,
+                scale_out,
+            } = args;
             let filter = tracing_subscriber::EnvFilter::try_from_default_env()
                 .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
             let logs = tracing_subscriber::fmt()
@@ -498,6 +532,11 @@ fn run(cli: Cli) -> Result<(), String> {
                 max_requests,
                 max_uploads,
                 shutdown_grace_s,
+                role: scale_out.role,
+                lease_s: scale_out.lease_s,
+                max_attempts: scale_out.max_attempts,
+                shard_runs: scale_out.shard_runs,
+                poll_s: scale_out.poll_s,
             };
             let runtime = tokio::runtime::Runtime::new().map_err(|e| e.to_string())?;
             runtime.block_on(crate::service::run(settings))

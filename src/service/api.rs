@@ -18,7 +18,7 @@ use super::auth::Tenant;
 use super::error::ApiError;
 use super::request::SimulationRequest;
 use super::store::InputTable;
-use super::store::{Job, JobState};
+use super::store::{Job, JobState, NewJob};
 use super::worker::{FieldError, Shared};
 use super::{bridges, studies, uploads, vehicles};
 
@@ -41,6 +41,24 @@ pub struct ApiState {
     pub max_requests: usize,
     /// Uploads parsed at once (each may hold its body and the parsed arrays in memory).
     pub max_uploads: usize,
+    /// Runs per shard of a study (0: chosen from the study's size).
+    pub shard_runs: usize,
+    /// What this process does (a worker serves only health and metrics).
+    pub role: super::Role,
+}
+
+impl ApiState {
+    /// How many runs each shard of `job` holds: a simulation is one shard (its few runs
+    /// are sequential); a study is cut so that many workers share it, in shards big
+    /// enough that claiming is a small part of the work (64 runs: about 0.5 s of one
+    /// core) and few enough that the queue stays small (at most about 1000).
+    pub fn runs_per_shard(&self, job: &NewJob<'_>) -> usize {
+        match (job.kind, self.shard_runs) {
+            ("study", 0) => job.runs.div_ceil(1000).max(64),
+            ("study", n) => n,
+            _ => job.runs.max(1),
+        }
+    }
 }
 
 /// Sheds what a concurrency limit refuses: 503 with `Retry-After` and a problem
@@ -75,12 +93,17 @@ fn shed_beyond(
         .concurrency_limit(limit.max(1))
 }
 
-/// The JSON API's routes, documented (JSON bodies keep axum's 2 MB default limit).
-fn json_routes() -> OpenApiRouter<ApiState> {
+/// Health and metrics: all a worker process serves.
+fn operations_routes() -> OpenApiRouter<ApiState> {
     OpenApiRouter::new()
         .routes(routes!(healthz))
         .routes(routes!(readyz))
         .routes(routes!(metrics))
+}
+
+/// The JSON API's routes, documented (JSON bodies keep axum's 2 MB default limit).
+fn json_routes() -> OpenApiRouter<ApiState> {
+    OpenApiRouter::new()
         .routes(routes!(submit))
         .routes(routes!(status))
         .routes(routes!(result))
@@ -118,6 +141,7 @@ fn upload_routes() -> OpenApiRouter<ApiState> {
 /// Every route with its documentation (no state or limits yet).
 pub fn routes() -> OpenApiRouter<ApiState> {
     OpenApiRouter::with_openapi(super::openapi::ApiDoc::openapi())
+        .merge(operations_routes())
         .merge(json_routes())
         .merge(upload_routes())
 }
@@ -125,18 +149,25 @@ pub fn routes() -> OpenApiRouter<ApiState> {
 /// The service: the routes with their limits, the documentation endpoints
 /// (`/openapi.json`, `/docs`) and the request layers.
 pub fn router(state: ApiState) -> Router {
-    let (json, _) = json_routes().split_for_parts();
-    let (uploads, _) = upload_routes().split_for_parts();
-    let document = super::openapi::document();
-    json.merge(
-        uploads
-            .layer(axum::extract::DefaultBodyLimit::max(
-                state.upload_limit_bytes,
-            ))
-            .layer(shed_beyond(state.max_uploads, "uploads")),
-    )
-    .merge(utoipa_swagger_ui::SwaggerUi::new("/docs").url("/openapi.json", document))
-    .layer(axum::middleware::from_fn_with_state(
+    let (operations, _) = operations_routes().split_for_parts();
+    let app = if state.role == super::Role::Worker {
+        operations
+    } else {
+        let (json, _) = json_routes().split_for_parts();
+        let (uploads, _) = upload_routes().split_for_parts();
+        let document = super::openapi::document();
+        operations
+            .merge(json)
+            .merge(
+                uploads
+                    .layer(axum::extract::DefaultBodyLimit::max(
+                        state.upload_limit_bytes,
+                    ))
+                    .layer(shed_beyond(state.max_uploads, "uploads")),
+            )
+            .merge(utoipa_swagger_ui::SwaggerUi::new("/docs").url("/openapi.json", document))
+    };
+    app.layer(axum::middleware::from_fn_with_state(
         state.clone(),
         count_requests,
     ))
@@ -161,16 +192,24 @@ async fn healthz() -> &'static str {
     "ok"
 }
 
-/// Readiness: the database answers and workers are alive.
+/// Readiness: the database answers and, in a process that runs jobs, its workers are
+/// alive. `workers_live` counts the worker processes of the whole deployment whose
+/// heartbeat is recent.
 #[utoipa::path(get, path = "/readyz", tag = "operations", security(()),
     responses(
-        (status = 200, description = "Ready", body = Object, example = json!({"ready": true, "database": true, "workers": 2})),
-        (status = 503, description = "Not ready: the database does not answer or no worker is alive", body = Object, example = json!({"ready": false, "database": false, "workers": 2})),
+        (status = 200, description = "Ready", body = Object, example = json!({"ready": true, "role": "all", "database": true, "workers": 2, "workers_live": 1})),
+        (status = 503, description = "Not ready: the database does not answer or no worker of this process is alive", body = Object, example = json!({"ready": false, "role": "all", "database": false, "workers": 2, "workers_live": 0})),
     ))]
 async fn readyz(State(state): State<ApiState>) -> Response {
     let database = state.shared.store.ping().await;
     let workers = state.shared.alive.load(Ordering::SeqCst);
-    let ready = database && workers > 0;
+    let live = state
+        .shared
+        .store
+        .live_workers(state.shared.identity.lease_ms)
+        .await
+        .map_or(0, |(n, _)| n);
+    let ready = database && (state.role == super::Role::Api || workers > 0);
     let status = if ready {
         StatusCode::OK
     } else {
@@ -178,7 +217,10 @@ async fn readyz(State(state): State<ApiState>) -> Response {
     };
     (
         status,
-        Json(json!({"ready": ready, "database": database, "workers": workers})),
+        Json(
+            json!({"ready": ready, "role": state.role.name(), "database": database,
+            "workers": workers, "workers_live": live}),
+        ),
     )
         .into_response()
 }
@@ -194,6 +236,9 @@ async fn readyz(State(state): State<ApiState>) -> Response {
 pub struct JobOut {
     #[serde(flatten)]
     job: Job,
+    /// How its shards stand (studies: the shards many workers share).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub shards: Option<super::queue::ShardCounts>,
     /// Runs done / runs total.
     progress: f64,
     /// Where to read and act on it.
@@ -224,6 +269,7 @@ pub(super) fn job_out(job: Job) -> JobOut {
     };
     JobOut {
         job,
+        shards: None,
         progress,
         links,
     }
@@ -270,18 +316,6 @@ async fn submit(
     enqueue(&state, &headers, job, &tenant).await
 }
 
-/// A checked job, ready to be queued.
-pub(super) struct NewJob<'a> {
-    /// `simulation` or `study`.
-    pub kind: &'static str,
-    /// The request as stored (JSON).
-    pub request: &'a str,
-    /// How many runs it holds.
-    pub runs: usize,
-    /// The stored inputs it uses.
-    pub inputs: &'a [(&'a str, Option<&'a str>)],
-}
-
 /// Queues a job: honours `Idempotency-Key` (a retry gets the first job, 200) and the
 /// queue depth (503); the job is in the database before the 202 is sent.
 pub(super) async fn enqueue(
@@ -304,7 +338,7 @@ pub(super) async fn enqueue(
     let (job, created) = state
         .shared
         .store
-        .insert_job(new.kind, new.request, new.runs, key, new.inputs, tenant)
+        .insert_job(&new, state.runs_per_shard(&new), key, tenant)
         .await?;
     if created {
         state.shared.wake.notify_one();
@@ -458,6 +492,8 @@ pub(super) async fn cancel_job(state: &ApiState, job: Job) -> Result<Response, A
         .cancel(id)
         .await?
         .ok_or_else(|| ApiError::NotFound(format!("no {what} {id}")))?;
+    // Workers of this process stop at once; those of others hear from the database.
+    state.shared.running.stop_job(id);
     Ok((StatusCode::ACCEPTED, Json(job_out(job))).into_response())
 }
 
@@ -477,10 +513,15 @@ async fn count_requests(
         example = "# TYPE quakedrive_jobs gauge\nquakedrive_jobs{state=\"queued\"} 0\n")))]
 async fn metrics(State(state): State<ApiState>) -> Result<Response, ApiError> {
     let jobs = state.shared.store.jobs_by_state().await?;
+    let (live, _) = state
+        .shared
+        .store
+        .live_workers(state.shared.identity.lease_ms)
+        .await?;
     let text = state
         .shared
         .metrics
-        .render(&jobs, state.shared.alive.load(Ordering::SeqCst));
+        .render(&jobs, state.shared.alive.load(Ordering::SeqCst), live);
     Ok(([(header::CONTENT_TYPE, "text/plain; version=0.0.4")], text).into_response())
 }
 

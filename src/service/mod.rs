@@ -1,11 +1,14 @@
 //! The networked service: an axum HTTP API over a durable job queue in SQLite or
-//! PostgreSQL, with workers inside the process running the solver on a pool of their own.
+//! PostgreSQL, and workers running the solver on a pool of their own.
 //!
 //! Ground motions, bridges, deck responses and custom vehicles are uploaded and stored (the
-//! arrays compressed); simulation jobs on them or on the bundled example are queued, run
-//! and their summaries and time histories stored. Jobs are in the database before `202
-//! Accepted` is sent; jobs left running by a crash run again on the next start; a shutdown
-//! lets running jobs finish within a grace period. docs/service.md has the whole story.
+//! arrays compressed); simulations and studies on them or on the bundled example are
+//! queued in shards, run and their summaries and time histories stored. Jobs are in the
+//! database before `202 Accepted` is sent. One process does everything on the embedded
+//! database (`--role all`); on PostgreSQL any number of API and worker processes share
+//! one database, workers holding shards under leases (see [`queue`]), so a killed worker's
+//! shards run elsewhere. A shutdown lets running shards finish within a grace period.
+//! docs/service.md and docs/deploy.md have the whole story.
 
 pub mod api;
 pub mod arrays;
@@ -15,7 +18,9 @@ pub mod error;
 pub mod inputs;
 pub mod metrics;
 pub mod openapi;
+pub mod queue;
 pub mod request;
+pub mod signals;
 pub mod solver_pool;
 pub mod store;
 pub mod studies;
@@ -33,6 +38,28 @@ use crate::example::example_field;
 use api::{router, ApiState};
 use store::{Database, Store};
 use worker::Shared;
+
+/// What a process of the service does.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Role {
+    /// Accepts and reads (the HTTP API); runs no jobs.
+    Api,
+    /// Claims and runs jobs; serves only health and metrics over HTTP.
+    Worker,
+    /// Both: the single-process default.
+    All,
+}
+
+impl Role {
+    /// As written on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Role::Api => "api",
+            Role::Worker => "worker",
+            Role::All => "all",
+        }
+    }
+}
 
 /// How the service runs.
 #[derive(Debug, Clone)]
@@ -61,6 +88,16 @@ pub struct Settings {
     /// On SIGTERM or Ctrl-C, how long running jobs may take to finish before they are
     /// interrupted and queued again [s].
     pub shutdown_grace_s: u64,
+    /// What this process does.
+    pub role: Role,
+    /// How long a worker holds a shard without renewing its lease [s].
+    pub lease_s: f64,
+    /// Starts of a shard after which a lost worker or a store failure fails the job.
+    pub max_attempts: u32,
+    /// Runs per shard of a study (0: chosen from the study's size).
+    pub shard_runs: usize,
+    /// How often idle workers look for work without a notification [s].
+    pub poll_s: f64,
 }
 
 /// Runs the service until Ctrl-C or SIGTERM, then shuts down gracefully: stops taking
@@ -75,13 +112,43 @@ pub async fn run(settings: Settings) -> Result<(), String> {
         ));
     }
     let store = Store::open(&settings.database).await?;
-    let requeued = store.requeue_running().await.map_err(|e| e.to_string())?;
-    if requeued > 0 {
-        tracing::info!(
-            requeued,
-            "jobs left running by the previous process are queued again"
-        );
+    let postgres_url = match (&settings.database, store.backend()) {
+        (Database::Url(url), store::Backend::Postgres) => Some(url.clone()),
+        _ => None,
+    };
+    if postgres_url.is_none() && settings.role != Role::All {
+        return Err(format!(
+            "--role {} needs PostgreSQL (--database-url postgres://...): the embedded SQLite \
+             database serves one process, which is both API and worker (--role all)",
+            settings.role.name()
+        ));
     }
+    if postgres_url.is_none() {
+        // The embedded database has one process, this one: what the last one left
+        // running runs again now, without waiting for the leases to expire.
+        let released = store
+            .release_all_running()
+            .await
+            .map_err(|e| e.to_string())?;
+        if released > 0 {
+            tracing::info!(
+                released,
+                "shards left running by the previous process are queued again"
+            );
+        }
+    }
+    if !(settings.lease_s >= 0.5 && settings.lease_s.is_finite()) {
+        return Err(format!(
+            "--lease-s {}: give at least 0.5 s (default 30)",
+            settings.lease_s
+        ));
+    }
+    let identity = worker::WorkerIdentity::new(
+        (settings.lease_s * 1000.0) as i64,
+        i64::from(settings.max_attempts.max(1)),
+        std::time::Duration::from_secs_f64(settings.poll_s.clamp(0.05, 60.0)),
+    );
+    let runs_jobs = settings.role != Role::Api;
     let example = Arc::new(
         tokio::task::spawn_blocking(example_field)
             .await
@@ -95,13 +162,35 @@ pub async fn run(settings: Settings) -> Result<(), String> {
         fields: inputs::FieldCache::default(),
         changes: tokio::sync::broadcast::channel(1024).0,
         metrics: metrics::Metrics::default(),
-        solver: solver_pool::SolverPool::new(settings.workers)?,
+        solver: solver_pool::SolverPool::new(if runs_jobs { settings.workers } else { 1 })?,
+        identity,
+        running: worker::Running::default(),
+        studies: studies::StudyCache::default(),
     });
+    if runs_jobs {
+        shared
+            .store
+            .register_worker(
+                &shared.identity.id,
+                &worker::hostname(),
+                std::process::id(),
+                settings.workers,
+            )
+            .await
+            .map_err(|e| format!("registering the worker: {e}"))?;
+    }
+    if let Some(url) = postgres_url {
+        tokio::spawn(signals::listen(shared.clone(), url));
+    }
     // Two stages of shutdown: `draining` stops the claiming of jobs, `interrupt` stops
     // the running ones (which are then queued again).
     let (draining_tx, draining) = watch::channel(false);
     let (interrupt_tx, interrupt) = watch::channel(false);
-    let workers: Vec<_> = (0..settings.workers.max(1))
+    let workers: Vec<_> = (0..if runs_jobs {
+        settings.workers.max(1)
+    } else {
+        0
+    })
         .map(|_| {
             tokio::spawn(worker::worker(
                 shared.clone(),
@@ -110,15 +199,17 @@ pub async fn run(settings: Settings) -> Result<(), String> {
             ))
         })
         .collect();
+    let heartbeat = runs_jobs.then(|| tokio::spawn(worker::heartbeat(shared.clone())));
     let listener = tokio::net::TcpListener::bind(settings.listen)
         .await
         .map_err(|e| format!("cannot listen on {}: {e}", settings.listen))?;
     let address = listener.local_addr().map_err(|e| e.to_string())?;
     // The first line on stdout says where to connect (tests and scripts read it).
     println!("listening on http://{address}");
-    tracing::info!(%address, database = %settings.database.describe(), "quakedrive serving");
+    tracing::info!(%address, role = settings.role.name(), worker = %shared.identity.id,
+        database = %settings.database.describe(), "quakedrive serving");
     let app = router(ApiState {
-        shared,
+        shared: shared.clone(),
         queue_depth: settings.queue_depth,
         upload_limit_bytes: settings.upload_limit_bytes,
         anonymous: settings.allow_anonymous,
@@ -126,6 +217,8 @@ pub async fn run(settings: Settings) -> Result<(), String> {
         request_timeout: std::time::Duration::from_secs(settings.request_timeout_s.max(1)),
         max_requests: settings.max_requests,
         max_uploads: settings.max_uploads,
+        shard_runs: settings.shard_runs,
+        role: settings.role,
     });
     let mut server_draining = draining.clone();
     let server = tokio::spawn(async move {
@@ -144,9 +237,16 @@ pub async fn run(settings: Settings) -> Result<(), String> {
     let _ = draining_tx.send(true);
     let mut all_workers = std::pin::pin!(futures_util::future::join_all(workers));
     if tokio::time::timeout(grace, &mut all_workers).await.is_err() {
-        tracing::info!("grace period over: running jobs are interrupted and queued again");
+        tracing::info!("grace period over: running shards are interrupted and queued again");
         let _ = interrupt_tx.send(true);
+        shared.running.stop_all();
         all_workers.await;
+    }
+    if let Some(heartbeat) = heartbeat {
+        heartbeat.abort();
+        if let Err(e) = shared.store.unregister_worker(&shared.identity.id).await {
+            tracing::warn!(error = %e, "unregistering the worker failed");
+        }
     }
     // Open connections (event streams of jobs that will not end now) are not waited for.
     let _ = tokio::time::timeout(std::time::Duration::from_secs(1), server).await;

@@ -12,6 +12,19 @@ use serde::Serialize;
 use sqlx::any::{AnyPoolOptions, AnyRow};
 use sqlx::{AnyPool, Row};
 
+/// A checked job, ready to be queued.
+#[derive(Debug, Clone, Copy)]
+pub struct NewJob<'a> {
+    /// `simulation` or `study`.
+    pub kind: &'static str,
+    /// The request as stored (JSON).
+    pub request: &'a str,
+    /// How many runs it holds.
+    pub runs: usize,
+    /// The stored inputs it uses: (ground motion, bridge response).
+    pub inputs: &'a [(&'a str, Option<&'a str>)],
+}
+
 /// Where a job is in its life.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
@@ -66,7 +79,8 @@ pub struct Job {
     pub started_at: Option<String>,
     /// When it ended.
     pub finished_at: Option<String>,
-    /// How many times a worker started it (more than one after a crash).
+    /// Most starts of any of its shards (more than one after a lost worker, a store
+    /// failure or a shutdown).
     pub attempts: i64,
     /// Vehicle runs in the job.
     pub runs_total: i64,
@@ -74,7 +88,7 @@ pub struct Job {
     pub runs_done: i64,
     /// Whether the client asked to cancel it.
     pub cancel_requested: bool,
-    /// Why it failed.
+    /// Why it failed; while it runs, the last error of an attempt that runs again.
     pub error: Option<String>,
 }
 
@@ -155,7 +169,7 @@ pub struct Store {
     backend: Backend,
 }
 
-fn job_from_row(row: &AnyRow) -> Job {
+pub(crate) fn job_from_row(row: &AnyRow) -> Job {
     Job {
         id: row.get("id"),
         kind: row.get("kind"),
@@ -244,14 +258,6 @@ impl Store {
         sqlx::query("SELECT 1").execute(&self.pool).await.is_ok()
     }
 
-    /// Jobs left running by a previous process go back to the queue (at-least-once).
-    pub async fn requeue_running(&self) -> Result<u64, sqlx::Error> {
-        let done = sqlx::query("UPDATE jobs SET state = 'queued' WHERE state = 'running'")
-            .execute(&self.pool)
-            .await?;
-        Ok(done.rows_affected())
-    }
-
     /// Number of jobs in each state.
     pub async fn jobs_by_state(&self) -> Result<Vec<(String, i64)>, sqlx::Error> {
         sqlx::query_as("SELECT state, COUNT(*) FROM jobs GROUP BY state")
@@ -271,13 +277,17 @@ impl Store {
     /// job instead (and `false`).
     pub async fn insert_job(
         &self,
-        kind: &str,
-        request: &str,
-        runs_total: usize,
+        new: &NewJob<'_>,
+        runs_per_shard: usize,
         idempotency_key: Option<&str>,
-        inputs: &[(&str, Option<&str>)],
         tenant: &str,
     ) -> Result<(Job, bool), sqlx::Error> {
+        let NewJob {
+            kind,
+            request,
+            runs: runs_total,
+            inputs,
+        } = *new;
         // Keys are the client's: scoped to its tenant.
         let scoped = idempotency_key.map(|k| format!("{tenant}\u{1f}{k}"));
         let idempotency_key = scoped.as_deref();
@@ -315,6 +325,22 @@ impl Store {
                 .execute(&mut *tx)
                 .await?;
             }
+            for (index, runs) in super::queue::shard_ranges(runs_total, runs_per_shard)
+                .into_iter()
+                .enumerate()
+            {
+                sqlx::query(
+                    "INSERT INTO shards (job_id, shard_index, first_run, end_run, state) VALUES ($1, $2, $3, $4, 'queued')",
+                )
+                .bind(&id)
+                .bind(index as i64)
+                .bind(runs.start as i64)
+                .bind(runs.end as i64)
+                .execute(&mut *tx)
+                .await?;
+            }
+            self.notify(&mut *tx, super::queue::channel::WORK, "")
+                .await?;
         }
         tx.commit().await?;
         if inserted.rows_affected() == 0 {
@@ -370,30 +396,6 @@ impl Store {
         Ok(row.as_ref().map(job_from_row))
     }
 
-    /// Claims the oldest queued job for a worker. SQLite serialises writers, so the
-    /// single `UPDATE ... RETURNING` cannot hand one job to two workers; PostgreSQL
-    /// locks the chosen row and lets concurrent claims skip it.
-    pub async fn claim(&self) -> Result<Option<Job>, sqlx::Error> {
-        let sql = match self.backend {
-            Backend::Sqlite => {
-                "UPDATE jobs SET state = 'running', attempts = attempts + 1, started_at = $1, runs_done = 0
-                 WHERE id = (SELECT id FROM jobs WHERE state = 'queued' ORDER BY created_at, id LIMIT 1)
-                 RETURNING *"
-            }
-            Backend::Postgres => {
-                "UPDATE jobs SET state = 'running', attempts = attempts + 1, started_at = $1, runs_done = 0
-                 WHERE id = (SELECT id FROM jobs WHERE state = 'queued' ORDER BY created_at, id LIMIT 1
-                             FOR UPDATE SKIP LOCKED)
-                 RETURNING *"
-            }
-        };
-        let row = sqlx::query(sql)
-            .bind(now_rfc3339())
-            .fetch_optional(&self.pool)
-            .await?;
-        Ok(row.as_ref().map(job_from_row))
-    }
-
     /// Records the result of one run, and its time histories when kept (idempotent: a
     /// re-run writes the same rows).
     pub async fn put_run(
@@ -402,7 +404,6 @@ impl Store {
         run_index: usize,
         summary: &str,
         history: Option<&crate::sim::TimeHistory>,
-        runs_done: usize,
     ) -> Result<(), sqlx::Error> {
         let mut tx = self.pool.begin().await?;
         if self.backend == Backend::Postgres {
@@ -414,15 +415,18 @@ impl Store {
                 .execute(&mut *tx)
                 .await?;
         }
-        sqlx::query(
+        // Written once: a run computed again (its shard re-run after a lease expired)
+        // gives the same result, and the first stays.
+        let inserted = sqlx::query(
             "INSERT INTO run_results (job_id, run_index, summary) VALUES ($1, $2, $3)
-             ON CONFLICT (job_id, run_index) DO UPDATE SET summary = excluded.summary",
+             ON CONFLICT (job_id, run_index) DO NOTHING",
         )
         .bind(job_id)
         .bind(run_index as i64)
         .bind(summary)
         .execute(&mut *tx)
-        .await?;
+        .await?
+        .rows_affected();
         if let Some(h) = history {
             let names: Vec<&str> = h.channels.iter().map(|(c, _)| c.name()).collect();
             let mut series: Vec<&[f64]> = vec![&h.t_s];
@@ -440,25 +444,35 @@ impl Store {
             .execute(&mut *tx)
             .await?;
         }
-        sqlx::query("UPDATE jobs SET runs_done = $2 WHERE id = $1 AND state = 'running'")
+        sqlx::query("UPDATE jobs SET runs_done = runs_done + $2 WHERE id = $1")
             .bind(job_id)
-            .bind(runs_done as i64)
+            .bind(inserted as i64)
             .execute(&mut *tx)
+            .await?;
+        self.notify(&mut *tx, super::queue::channel::CHANGE, job_id)
             .await?;
         tx.commit().await
     }
 
-    /// The indices of the runs of `job_id` already stored (a study re-run after a crash
-    /// skips them).
-    pub async fn stored_runs(&self, job_id: &str) -> Result<Vec<i64>, sqlx::Error> {
-        sqlx::query_scalar("SELECT run_index FROM run_results WHERE job_id = $1")
-            .bind(job_id)
-            .fetch_all(&self.pool)
-            .await
+    /// The indices of the runs of `job_id` in `runs` already stored (a shard run again
+    /// after a crash or a shutdown skips them).
+    pub async fn stored_runs(
+        &self,
+        job_id: &str,
+        runs: std::ops::Range<usize>,
+    ) -> Result<Vec<i64>, sqlx::Error> {
+        sqlx::query_scalar(
+            "SELECT run_index FROM run_results WHERE job_id = $1 AND run_index >= $2 AND run_index < $3",
+        )
+        .bind(job_id)
+        .bind(runs.start as i64)
+        .bind(runs.end as i64)
+        .fetch_all(&self.pool)
+        .await
     }
 
-    /// Records a batch of finished runs of a study in one transaction (idempotent) and
-    /// sets its progress to the number of runs stored.
+    /// Records a batch of finished runs of a study in one transaction (each run written
+    /// once) and counts the new ones in its progress.
     pub async fn put_runs(
         &self,
         job_id: &str,
@@ -471,24 +485,28 @@ impl Store {
                 .execute(&mut *tx)
                 .await?;
         }
+        let mut inserted = 0;
         for (index, summary) in runs {
-            sqlx::query(
+            inserted += sqlx::query(
                 "INSERT INTO run_results (job_id, run_index, summary) VALUES ($1, $2, $3)
-                 ON CONFLICT (job_id, run_index) DO UPDATE SET summary = excluded.summary",
+                 ON CONFLICT (job_id, run_index) DO NOTHING",
             )
             .bind(job_id)
             .bind(*index as i64)
             .bind(summary)
             .execute(&mut *tx)
-            .await?;
+            .await?
+            .rows_affected();
         }
-        sqlx::query(
-            "UPDATE jobs SET runs_done = (SELECT COUNT(*) FROM run_results WHERE job_id = $1)
-             WHERE id = $1 AND state = 'running'",
-        )
-        .bind(job_id)
-        .execute(&mut *tx)
-        .await?;
+        // An increment, not a count: shards of one study are stored concurrently, and
+        // the row lock orders the increments.
+        sqlx::query("UPDATE jobs SET runs_done = runs_done + $2 WHERE id = $1")
+            .bind(job_id)
+            .bind(inserted as i64)
+            .execute(&mut *tx)
+            .await?;
+        self.notify(&mut *tx, super::queue::channel::CHANGE, job_id)
+            .await?;
         tx.commit().await
     }
 
@@ -531,42 +549,17 @@ impl Store {
         Ok(Some((names, columns)))
     }
 
-    /// Ends a running job; a job no longer running (cancelled meanwhile) is left alone.
-    pub async fn finish(
-        &self,
-        id: &str,
-        state: JobState,
-        error: Option<&str>,
-    ) -> Result<bool, sqlx::Error> {
-        let state = match state {
-            JobState::Succeeded => "succeeded",
-            JobState::Failed => "failed",
-            JobState::Cancelled => "cancelled",
-            JobState::Queued | JobState::Running => "queued",
-        };
-        let done = sqlx::query("UPDATE jobs SET state = $2, finished_at = $3, error = $4 WHERE id = $1 AND state = 'running'")
+    /// Asks a job to stop: one no worker runs is cancelled at once, a running one when
+    /// its workers have stopped (they are told at once). Returns the job after the request.
+    pub async fn cancel(&self, id: &str) -> Result<Option<Job>, sqlx::Error> {
+        // Statements of their own, not one transaction: a claim locks a shard and then
+        // its job, so locking the job and then its shards here could deadlock.
+        sqlx::query("UPDATE jobs SET cancel_requested = 1 WHERE id = $1")
             .bind(id)
-            .bind(state)
-            .bind(now_rfc3339())
-            .bind(error)
             .execute(&self.pool)
             .await?;
-        Ok(done.rows_affected() == 1)
-    }
-
-    /// Asks a job to stop: a queued one is cancelled at once, a running one when its
-    /// worker next looks. Returns the job after the request.
-    pub async fn cancel(&self, id: &str) -> Result<Option<Job>, sqlx::Error> {
-        sqlx::query(
-            "UPDATE jobs SET cancel_requested = 1,
-                 state = CASE WHEN state = 'queued' THEN 'cancelled' ELSE state END,
-                 finished_at = CASE WHEN state = 'queued' THEN $2 ELSE finished_at END
-             WHERE id = $1",
-        )
-        .bind(id)
-        .bind(now_rfc3339())
-        .execute(&self.pool)
-        .await?;
+        self.stop_other_shards(id).await?;
+        self.finish_cancelled(Some(id)).await?;
         self.job(id).await
     }
 

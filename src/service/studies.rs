@@ -4,6 +4,7 @@
 //! interrupted by a crash resumes with the runs it has not stored. Aggregates (curves,
 //! fragility, ranking) are computed from the stored summaries on request.
 
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
@@ -13,14 +14,14 @@ use axum::response::{IntoResponse, Response};
 use axum::Json;
 use serde::{Deserialize, Serialize};
 use serde_json::json;
-use tokio::sync::watch;
 
-use super::api::{check_inputs, enqueue, find, job_out, json_error, ApiState, JobOut, NewJob};
+use super::api::{check_inputs, enqueue, find, job_out, json_error, ApiState, JobOut};
 use super::auth::Tenant;
 use super::error::ApiError;
+use super::queue::Claim;
 use super::request::FieldRef;
-use super::store::Job;
-use super::worker::{end_job, fail, stop_watcher, FieldError, Shared};
+use super::store::{Job, NewJob};
+use super::worker::{FieldError, Outcome, Shared};
 use crate::sim::{ExcitationField, RiskSummary, SolverOptions};
 use crate::study::{self, Axis, RunMeasures, StudyRun, StudySpec, VehicleSpec};
 
@@ -233,35 +234,40 @@ pub async fn submit_study(
     enqueue(&state, &headers, job, &tenant).await
 }
 
-/// Runs a claimed study: every run not yet stored, in parallel on the solver threads,
-/// results stored in batches of up to 256 or every 250 ms.
-pub(super) async fn run_study(
+/// Runs a claimed shard of a study: its runs not yet stored, in parallel on the solver
+/// threads, results stored in batches of up to 256 or every 250 ms; the runs that keep
+/// time histories run with a recorder.
+pub(super) async fn run_shard(
     shared: &Arc<Shared>,
-    job: Job,
-    mut shutdown: watch::Receiver<bool>,
-    started: std::time::Instant,
-) {
-    let id = job.id.clone();
-    let request: StudyRequest = match serde_json::from_str(&job.request) {
+    claim: &Claim,
+    stop: &Arc<AtomicBool>,
+) -> Outcome {
+    let id = claim.job.id.clone();
+    let (request, fields, runs) = match shared.study_runs(&claim.job).await {
         Ok(r) => r,
-        Err(e) => return fail(shared, &id, &format!("stored study unreadable: {e}")).await,
+        Err(e) => return e,
     };
-    let fields = match fields(shared, &request.fields).await {
-        Ok(f) => f,
-        Err(e) => return fail(shared, &id, &e).await,
-    };
-    let runs = match expand(&request, &fields) {
-        Ok(r) => Arc::new(r),
-        Err(e) => return fail(shared, &id, &e).await,
-    };
-    let stored: std::collections::HashSet<i64> = match shared.store.stored_runs(&id).await {
-        Ok(s) => s.into_iter().collect(),
-        Err(e) => return fail(shared, &id, &format!("store: {e}")).await,
-    };
-    let todo: Vec<usize> = (0..runs.len())
-        .filter(|i| !stored.contains(&(*i as i64)))
+    let shard = claim.runs.start.min(runs.len())..claim.runs.end.min(runs.len());
+    let stored: std::collections::HashSet<i64> =
+        match shared.store.stored_runs(&id, shard.clone()).await {
+            Ok(s) => s.into_iter().collect(),
+            Err(e) => return Outcome::Retry(format!("store: {e}")),
+        };
+    let with_history: Vec<usize> = request
+        .history
+        .as_ref()
+        .map(|h| {
+            h.runs
+                .iter()
+                .copied()
+                .filter(|i| shard.contains(i))
+                .collect()
+        })
+        .unwrap_or_default();
+    let todo: Vec<usize> = shard
+        .clone()
+        .filter(|i| !stored.contains(&(*i as i64)) && !with_history.contains(i))
         .collect();
-    let (stop, watcher) = stop_watcher(shared, &id, &shutdown);
     let (tx, mut rx) = tokio::sync::mpsc::unbounded_channel::<(usize, String)>();
     let failure: Arc<Mutex<Option<String>>> = Arc::default();
     let options = request.solver.unwrap_or_default();
@@ -285,7 +291,7 @@ pub(super) async fn run_study(
                         // One bad run fails the study: stop the others.
                         let mut f = failure.lock().unwrap_or_else(|p| p.into_inner());
                         f.get_or_insert_with(|| format!("run {i}: {e}"));
-                        stop.store(true, std::sync::atomic::Ordering::SeqCst);
+                        stop.store(true, Ordering::SeqCst);
                     }
                 },
             );
@@ -316,59 +322,137 @@ pub(super) async fn run_study(
         }
         error
     };
-    let (computed, mut store_error) = tokio::join!(compute, writer);
-    // The runs that keep time histories run again with a recorder (the same summary,
-    // bit for bit), once the study is otherwise complete.
-    if let (Some(h), None, false) = (
-        &request.history,
-        &store_error,
-        stop.load(std::sync::atomic::Ordering::SeqCst),
-    ) {
-        let wanted = h.request(runs.len()).ok();
-        for &i in h.runs.iter().filter(|_| wanted.is_some()) {
-            let (all, fields, wanted) = (runs.clone(), fields.clone(), wanted.clone());
-            let run = shared
-                .solver
-                .run(move || {
-                    let r = &all[i];
-                    crate::sim::simulate(&fields[r.field], &r.scenario, &options, wanted.as_ref())
-                })
-                .await;
-            match run {
-                Some(Ok(out)) => {
-                    let summary = serde_json::to_string(&out.summary).unwrap_or_default();
-                    if let Err(e) = shared
-                        .store
-                        .put_run(&id, i, &summary, Some(&out.history), runs.len())
-                        .await
-                    {
-                        store_error = Some(format!("storing the time histories of run {i}: {e}"));
-                        break;
-                    }
+    let (computed, store_error) = tokio::join!(compute, writer);
+    if computed.is_none() {
+        return Outcome::Failed("a run panicked (a bug: the log has the cause)".to_owned());
+    }
+    if let Some(e) = failure.lock().map(|f| f.clone()).unwrap_or_default() {
+        return Outcome::Failed(e);
+    }
+    if let Some(e) = store_error {
+        return Outcome::Retry(e);
+    }
+    // The runs that keep time histories: the same summary, bit for bit, and the record.
+    let wanted = match request.history.as_ref().map(|h| h.request(runs.len())) {
+        Some(Ok(w)) => Some(w),
+        Some(Err(e)) => return Outcome::Failed(e),
+        None => None,
+    };
+    for i in with_history {
+        if stop.load(Ordering::SeqCst) {
+            break;
+        }
+        if stored.contains(&(i as i64)) {
+            continue;
+        }
+        let (all, fields, wanted) = (runs.clone(), fields.clone(), wanted.clone());
+        let run = shared
+            .solver
+            .run(move || {
+                let r = &all[i];
+                crate::sim::simulate(&fields[r.field], &r.scenario, &options, wanted.as_ref())
+            })
+            .await;
+        match run {
+            Some(Ok(out)) => {
+                let summary = serde_json::to_string(&out.summary).unwrap_or_default();
+                if let Err(e) = shared
+                    .store
+                    .put_run(&id, i, &summary, Some(&out.history))
+                    .await
+                {
+                    return Outcome::Retry(format!("storing the time histories of run {i}: {e}"));
                 }
-                Some(Err(e)) => {
-                    store_error = Some(format!("run {i}: {e}"));
-                    break;
-                }
-                None => {
-                    store_error = Some(format!("run {i} panicked (a bug: the log has the cause)"));
-                    break;
-                }
+            }
+            Some(Err(e)) => return Outcome::Failed(format!("run {i}: {e}")),
+            None => {
+                return Outcome::Failed(format!("run {i} panicked (a bug: the log has the cause)"))
             }
         }
     }
-    watcher.abort();
-    let failure = failure.lock().map(|f| f.clone()).unwrap_or_default();
-    let outcome = if computed.is_none() {
-        Err("a run panicked (a bug: the log has the cause)".to_owned())
-    } else if let Some(e) = store_error.or(failure) {
-        Err(e)
-    } else if stop.load(std::sync::atomic::Ordering::SeqCst) {
-        Err(String::new())
+    if stop.load(Ordering::SeqCst) {
+        Outcome::Stopped
     } else {
-        Ok(())
-    };
-    end_job(shared, &id, outcome, &mut shutdown, started).await;
+        Outcome::Done
+    }
+}
+
+/// A study's request, fields and runs, expanded once per process and job: every shard
+/// of a study needs them, and expanding 100 000 runs is not free.
+#[derive(Debug, Default)]
+pub struct StudyCache {
+    recent: Mutex<Vec<(String, Arc<StudyParts>)>>,
+}
+
+/// What a study's shards run.
+#[derive(Debug)]
+pub struct StudyParts {
+    request: StudyRequest,
+    fields: Arc<Vec<Arc<ExcitationField>>>,
+    runs: Arc<Vec<StudyRun>>,
+}
+
+/// Studies kept expanded.
+const STUDIES_CACHED: usize = 4;
+
+impl Shared {
+    /// The request, fields and runs of study `job`, or how the shard ends without them.
+    async fn study_runs(
+        &self,
+        job: &Job,
+    ) -> Result<
+        (
+            StudyRequest,
+            Arc<Vec<Arc<ExcitationField>>>,
+            Arc<Vec<StudyRun>>,
+        ),
+        Outcome,
+    > {
+        let cached = {
+            let recent = self
+                .studies
+                .recent
+                .lock()
+                .unwrap_or_else(|p| p.into_inner());
+            recent
+                .iter()
+                .find(|(id, _)| id == &job.id)
+                .map(|(_, p)| p.clone())
+        };
+        let parts = match cached {
+            Some(p) => p,
+            None => {
+                let request: StudyRequest = serde_json::from_str(&job.request)
+                    .map_err(|e| Outcome::Failed(format!("stored study unreadable: {e}")))?;
+                let fields = fields(self, &request.fields).await.map_err(|e| {
+                    if e.starts_with("store:") {
+                        Outcome::Retry(e)
+                    } else {
+                        Outcome::Failed(e)
+                    }
+                })?;
+                let runs = expand(&request, &fields).map_err(Outcome::Failed)?;
+                let parts = Arc::new(StudyParts {
+                    request,
+                    fields: Arc::new(fields),
+                    runs: Arc::new(runs),
+                });
+                let mut recent = self
+                    .studies
+                    .recent
+                    .lock()
+                    .unwrap_or_else(|p| p.into_inner());
+                recent.insert(0, (job.id.clone(), parts.clone()));
+                recent.truncate(STUDIES_CACHED);
+                parts
+            }
+        };
+        Ok((
+            parts.request.clone(),
+            parts.fields.clone(),
+            parts.runs.clone(),
+        ))
+    }
 }
 
 /// A study of the tenant, with its request and runs (expanded again from the stored
@@ -438,7 +522,10 @@ pub async fn get_study(
     if job.kind != "study" {
         return Err(ApiError::NotFound(format!("no study {id}")));
     }
-    Ok(Json(job_out(job)))
+    let shards = state.shared.store.shard_counts(&job.id).await?;
+    let mut out = job_out(job);
+    out.shards = Some(shards);
+    Ok(Json(out))
 }
 
 /// Query of the runs of a study.

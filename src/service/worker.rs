@@ -1,19 +1,35 @@
-//! Workers: claim queued jobs, run them on the solver threads, store every run's
-//! result, and honour cancellation and shutdown.
+//! Workers: claim shards of jobs (see [`super::queue`]), run them on the solver
+//! threads, store every run's result, renew their leases, and honour cancellation,
+//! lost leases and shutdown.
 
+use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::sync::Arc;
-use std::time::Duration;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
 
 use tokio::sync::{watch, Notify};
 
 use super::inputs::FieldCache;
+use super::queue::Claim;
 use super::request::{FieldRef, NamedField, SimulationRequest};
-use super::store::{Job, JobState, Store};
+use super::store::Store;
 use crate::sim::{ExcitationField, HistoryRequest, Simulation, SolverOptions, TimeHistory};
 
 /// Steps between two looks at the cancel flag inside a run.
 const STEPS_PER_CHECK: usize = 2000;
+
+/// How a shard ended, for the queue.
+#[derive(Debug)]
+pub(super) enum Outcome {
+    /// Every run stored.
+    Done,
+    /// Stopped by its flag: cancelled, its job failed elsewhere, lease lost, or shutdown.
+    Stopped,
+    /// Running again would fail again: the job fails.
+    Failed(String),
+    /// The store failed: run the shard again (up to the most attempts).
+    Retry(String),
+}
 
 /// What the workers share with the API.
 #[derive(Debug)]
@@ -34,6 +50,118 @@ pub struct Shared {
     pub metrics: super::metrics::Metrics,
     /// The threads the runs execute on.
     pub solver: super::solver_pool::SolverPool,
+    /// Who this process is to the queue, and its lease terms.
+    pub identity: WorkerIdentity,
+    /// The shards this process runs, with their stop flags.
+    pub running: Running,
+    /// Studies whose shards run here, expanded.
+    pub studies: super::studies::StudyCache,
+}
+
+/// A worker process as the queue knows it.
+#[derive(Debug, Clone)]
+pub struct WorkerIdentity {
+    /// Unique among all processes ever: host, pid and a random part.
+    pub id: String,
+    /// How long a claimed shard stays this process's without a heartbeat [ms].
+    pub lease_ms: i64,
+    /// Starts of a shard after which a lost worker or a store failure fails its job.
+    pub max_attempts: i64,
+    /// Idle workers look for work this often even without a notification.
+    pub poll: Duration,
+}
+
+impl WorkerIdentity {
+    /// A new identity for this process.
+    pub fn new(lease_ms: i64, max_attempts: i64, poll: Duration) -> WorkerIdentity {
+        let host = hostname();
+        let random = uuid::Uuid::new_v4().simple().to_string();
+        WorkerIdentity {
+            id: format!("{host}:{}:{}", std::process::id(), &random[..8]),
+            lease_ms,
+            max_attempts,
+            poll,
+        }
+    }
+
+    /// How often leases are renewed: a third of the lease, so that two missed
+    /// heartbeats in a row still keep it, and at least every 5 s for the fallback look
+    /// at cancellations.
+    pub fn heartbeat_every(&self) -> Duration {
+        Duration::from_millis((self.lease_ms / 3).clamp(200, 5000) as u64)
+    }
+}
+
+/// This machine's name, for worker ids and logs.
+pub fn hostname() -> String {
+    std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .ok()
+        .or_else(|| std::env::var("HOSTNAME").ok())
+        .map(|h| h.trim().to_owned())
+        .filter(|h| !h.is_empty())
+        .unwrap_or_else(|| "localhost".to_owned())
+}
+
+/// The shards running in this process: what stops them.
+#[derive(Debug, Default)]
+pub struct Running {
+    shards: Mutex<HashMap<i64, RunningShard>>,
+}
+
+#[derive(Debug)]
+struct RunningShard {
+    job_id: String,
+    stop: Arc<AtomicBool>,
+    since: Instant,
+}
+
+impl Running {
+    fn lock(&self) -> std::sync::MutexGuard<'_, HashMap<i64, RunningShard>> {
+        self.shards.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    fn add(&self, claim: &Claim) -> Arc<AtomicBool> {
+        let stop = Arc::new(AtomicBool::new(false));
+        self.lock().insert(
+            claim.shard_id,
+            RunningShard {
+                job_id: claim.job.id.clone(),
+                stop: stop.clone(),
+                since: Instant::now(),
+            },
+        );
+        stop
+    }
+
+    fn remove(&self, shard_id: i64) {
+        self.lock().remove(&shard_id);
+    }
+
+    /// Stops every shard of `job_id` running here (it was cancelled or failed).
+    pub fn stop_job(&self, job_id: &str) {
+        for shard in self.lock().values().filter(|s| s.job_id == job_id) {
+            shard.stop.store(true, Ordering::SeqCst);
+        }
+    }
+
+    /// Stops every shard (the shutdown's grace period is over).
+    pub fn stop_all(&self) {
+        for shard in self.lock().values() {
+            shard.stop.store(true, Ordering::SeqCst);
+        }
+    }
+
+    /// Stops the shards registered before `since` that the heartbeat did not renew:
+    /// another worker took them over (this process was too slow to renew), or they were
+    /// stopped in the store. Later ones may have been claimed after the heartbeat looked.
+    fn keep_only(&self, held: &[i64], since: Instant) {
+        for (id, shard) in self.lock().iter() {
+            if shard.since < since && !held.contains(id) {
+                tracing::warn!(shard = id, job = %shard.job_id, "lease lost: another worker runs this shard now");
+                shard.stop.store(true, Ordering::SeqCst);
+            }
+        }
+    }
 }
 
 impl Shared {
@@ -107,30 +235,40 @@ impl std::fmt::Display for FieldError {
     }
 }
 
-/// Runs one worker until `draining` turns true (after finishing its job, unless
-/// `interrupt` turns true first: then the job goes back to the queue).
+/// Runs one worker until `draining` turns true (after finishing its shard, unless
+/// `interrupt` turns true first: then the shard goes back to the queue).
 pub async fn worker(
     shared: Arc<Shared>,
     mut draining: watch::Receiver<bool>,
     interrupt: watch::Receiver<bool>,
 ) {
     shared.alive.fetch_add(1, Ordering::SeqCst);
+    let identity = &shared.identity;
     loop {
         if *draining.borrow() {
             break;
         }
-        match shared.store.claim().await {
-            Ok(Some(job)) => run_job(&shared, job, interrupt.clone()).await,
+        let claimed = shared
+            .store
+            .claim_shard(&identity.id, identity.lease_ms, identity.max_attempts)
+            .await;
+        match claimed {
+            Ok(Some(claim)) => {
+                // There may be more: pass the wake on to an idle worker.
+                shared.wake.notify_one();
+                run_shard(&shared, claim, &interrupt).await;
+            }
             Ok(None) => {
-                // Woken by a submission, or a slow poll in case a wake was missed.
+                // Woken by new work (a submission here, or a notification from the
+                // database), or the slow poll: expired leases are not announced.
                 tokio::select! {
                     _ = shared.wake.notified() => {}
-                    _ = tokio::time::sleep(Duration::from_secs(1)) => {}
+                    _ = tokio::time::sleep(identity.poll) => {}
                     _ = draining.changed() => {}
                 }
             }
             Err(e) => {
-                tracing::error!(error = %e, "claiming a job failed");
+                tracing::error!(error = %e, "claiming a shard failed");
                 tokio::time::sleep(Duration::from_secs(1)).await;
             }
         }
@@ -138,47 +276,118 @@ pub async fn worker(
     shared.alive.fetch_sub(1, Ordering::SeqCst);
 }
 
-/// Runs a claimed job to its end (or to cancellation, failure or shutdown).
-async fn run_job(shared: &Arc<Shared>, job: Job, mut shutdown: watch::Receiver<bool>) {
-    let id = job.id.clone();
-    let started = std::time::Instant::now();
-    tracing::info!(job = %id, attempt = job.attempts, kind = %job.kind, "job started");
-    let _ = shared.changes.send(id.clone());
-    if job.kind == "study" {
-        return super::studies::run_study(shared, job, shutdown, started).await;
-    }
-    let request: SimulationRequest = match serde_json::from_str(&job.request) {
-        Ok(r) => r,
-        Err(e) => {
-            fail(shared, &id, &format!("stored request unreadable: {e}")).await;
-            return;
+/// Renews this process's leases and looks for stopped jobs and lost workers, until
+/// aborted (after the workers of this process have ended).
+pub async fn heartbeat(shared: Arc<Shared>) {
+    let identity = &shared.identity;
+    let mut tick = tokio::time::interval(identity.heartbeat_every());
+    tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+    loop {
+        tick.tick().await;
+        let since = Instant::now();
+        match shared
+            .store
+            .heartbeat(&identity.id, identity.lease_ms)
+            .await
+        {
+            Ok(held) => shared.running.keep_only(&held, since),
+            Err(e) => tracing::warn!(error = %e, "renewing the leases failed"),
         }
+        match shared.store.jobs_to_stop(&identity.id).await {
+            Ok(jobs) => jobs.iter().for_each(|j| shared.running.stop_job(j)),
+            Err(e) => tracing::warn!(error = %e, "looking for cancelled jobs failed"),
+        }
+        match shared.store.reap(identity.max_attempts).await {
+            Ok(r) if r != Default::default() => tracing::info!(?r, "reaped"),
+            Ok(_) => {}
+            Err(e) => tracing::warn!(error = %e, "reaping failed"),
+        }
+    }
+}
+
+/// Runs a claimed shard to its end, or to its stop, and tells the queue.
+async fn run_shard(shared: &Arc<Shared>, claim: Claim, interrupt: &watch::Receiver<bool>) {
+    let started = Instant::now();
+    let id = claim.job.id.clone();
+    let stop = shared.running.add(&claim);
+    // A cancellation between the claim and the registration above was announced to
+    // nobody: look once.
+    if claim.job.cancel_requested || shared.store.cancel_requested(&id).await.unwrap_or(false) {
+        stop.store(true, Ordering::SeqCst);
+    }
+    tracing::info!(job = %id, kind = %claim.job.kind, shard = claim.shard_index,
+        runs = ?claim.runs, attempt = claim.attempts, "shard started");
+    let _ = shared.changes.send(id.clone());
+    let outcome = if claim.job.kind == "study" {
+        super::studies::run_shard(shared, &claim, &stop).await
+    } else {
+        run_simulation(shared, &claim, &stop).await
+    };
+    let (store, worker) = (&shared.store, shared.identity.id.as_str());
+    let recorded = match &outcome {
+        Outcome::Done => store.complete_shard(&claim, worker).await.map(|job| {
+            if job.is_some() {
+                tracing::info!(job = %id, "job succeeded");
+            }
+        }),
+        Outcome::Stopped if *interrupt.borrow() => {
+            // Shutdown: hand it back; another worker (or this one after the restart)
+            // runs the runs not stored yet.
+            tracing::info!(job = %id, shard = claim.shard_index, "shutting down: shard queued again");
+            store.release_shard(&claim, worker).await
+        }
+        Outcome::Stopped => store.stop_shard(&claim, worker).await,
+        Outcome::Failed(e) => {
+            tracing::warn!(job = %id, error = %e, "job failed");
+            store.fail_job(&claim, worker, e).await
+        }
+        Outcome::Retry(e) => {
+            tracing::warn!(job = %id, error = %e, attempt = claim.attempts, "shard failed; it runs again");
+            store
+                .retry_shard(&claim, worker, e, shared.identity.max_attempts)
+                .await
+        }
+    };
+    if let Err(e) = recorded {
+        // The lease runs out and another worker takes the shard: nothing is lost.
+        tracing::error!(job = %id, error = %e, "recording the end of a shard failed");
+    }
+    shared.running.remove(claim.shard_id);
+    shared.metrics.shard_ended(started.elapsed());
+    let _ = shared.changes.send(id.clone());
+    tracing::info!(job = %id, shard = claim.shard_index, outcome = ?outcome, "shard ended");
+}
+
+/// The runs of a simulation's shard, one after the other (those already stored, by an
+/// attempt before a crash, are skipped).
+async fn run_simulation(shared: &Arc<Shared>, claim: &Claim, stop: &Arc<AtomicBool>) -> Outcome {
+    let id = &claim.job.id;
+    let request: SimulationRequest = match serde_json::from_str(&claim.job.request) {
+        Ok(r) => r,
+        Err(e) => return Outcome::Failed(format!("stored request unreadable: {e}")),
     };
     let field = match shared.field(&request.field).await {
         Ok(f) => f,
-        Err(e) => {
-            fail(shared, &id, &e.to_string()).await;
-            return;
-        }
+        Err(FieldError::Client(e)) => return Outcome::Failed(e),
+        Err(FieldError::Store(e)) => return Outcome::Retry(format!("store: {e}")),
     };
     let scenarios = match request.scenarios(&field) {
         Ok(s) => s,
-        Err(e) => {
-            fail(shared, &id, &e).await;
-            return;
-        }
+        Err(e) => return Outcome::Failed(e),
     };
     let options = request.solver.unwrap_or_default();
     let history = match request.history.as_ref().map(|h| h.request()).transpose() {
         Ok(h) => h,
-        Err(e) => {
-            fail(shared, &id, &e).await;
-            return;
-        }
+        Err(e) => return Outcome::Failed(e),
     };
-    let (stop, watcher) = stop_watcher(shared, &id, &shutdown);
-    let mut outcome = Ok(());
+    let stored = match shared.store.stored_runs(id, claim.runs.clone()).await {
+        Ok(s) => s,
+        Err(e) => return Outcome::Retry(format!("store: {e}")),
+    };
     for (index, scenario) in scenarios.into_iter().enumerate() {
+        if !claim.runs.contains(&index) || stored.contains(&(index as i64)) {
+            continue;
+        }
         let (field, stop_flag, history) = (field.clone(), stop.clone(), history.clone());
         let run = shared
             .solver
@@ -188,96 +397,23 @@ async fn run_job(shared: &Arc<Shared>, job: Job, mut shutdown: watch::Receiver<b
             Some(Ok(Some((summary, history)))) => {
                 let stored = shared
                     .store
-                    .put_run(&id, index, &summary, history.as_ref(), index + 1)
+                    .put_run(id, index, &summary, history.as_ref())
                     .await;
                 if let Err(e) = stored {
-                    outcome = Err(format!("storing run {index}: {e}"));
-                    break;
+                    return Outcome::Retry(format!("storing run {index}: {e}"));
                 }
                 let _ = shared.changes.send(id.clone());
             }
-            Some(Ok(None)) => {
-                outcome = Err(String::new());
-                break;
-            }
-            Some(Err(e)) => {
-                outcome = Err(format!("run {index}: {e}"));
-                break;
-            }
+            Some(Ok(None)) => return Outcome::Stopped,
+            Some(Err(e)) => return Outcome::Failed(format!("run {index}: {e}")),
             None => {
-                outcome = Err(format!(
+                return Outcome::Failed(format!(
                     "run {index} panicked (a bug: the log has the cause)"
-                ));
-                break;
+                ))
             }
         }
     }
-    watcher.abort();
-    end_job(shared, &id, outcome, &mut shutdown, started).await;
-}
-
-/// A flag that turns true when the client cancels job `id` or the shutdown's grace
-/// period ends, and the task watching for both (abort it when the job ends).
-/// Cancellation is polled every 200 ms, so it reaches a running job within a second.
-pub(super) fn stop_watcher(
-    shared: &Arc<Shared>,
-    id: &str,
-    shutdown: &watch::Receiver<bool>,
-) -> (Arc<AtomicBool>, tokio::task::JoinHandle<()>) {
-    let stop = Arc::new(AtomicBool::new(false));
-    let (store, flag, id) = (shared.store.clone(), stop.clone(), id.to_owned());
-    let mut shutdown = shutdown.clone();
-    let watcher = tokio::spawn(async move {
-        loop {
-            tokio::select! {
-                _ = tokio::time::sleep(Duration::from_millis(200)) => {}
-                _ = shutdown.changed() => {}
-            }
-            if *shutdown.borrow() || store.cancel_requested(&id).await.unwrap_or(false) {
-                flag.store(true, Ordering::SeqCst);
-                return;
-            }
-        }
-    });
-    (stop, watcher)
-}
-
-/// Records how a job ended: `Ok` succeeded, `Err("")` stopped (cancelled, or queued again
-/// when the shutdown interrupted it), `Err(e)` failed with `e`.
-pub(super) async fn end_job(
-    shared: &Arc<Shared>,
-    id: &str,
-    outcome: Result<(), String>,
-    shutdown: &mut watch::Receiver<bool>,
-    started: std::time::Instant,
-) {
-    let result = match outcome {
-        Ok(()) => shared.store.finish(id, JobState::Succeeded, None).await,
-        Err(e) if e.is_empty() => {
-            if *shutdown.borrow_and_update() {
-                // Put it back: the next start runs it again (results are rewritten).
-                tracing::info!(job = %id, "shutting down: job re-queued");
-                shared.store.finish(id, JobState::Queued, None).await
-            } else {
-                tracing::info!(job = %id, "job cancelled");
-                shared.store.finish(id, JobState::Cancelled, None).await
-            }
-        }
-        Err(e) => shared.store.finish(id, JobState::Failed, Some(&e)).await,
-    };
-    if let Err(e) = result {
-        tracing::error!(job = %id, error = %e, "recording the end of a job failed");
-    }
-    shared.metrics.job_ended(started.elapsed());
-    let _ = shared.changes.send(id.to_owned());
-    tracing::info!(job = %id, "job ended");
-}
-
-pub(super) async fn fail(shared: &Arc<Shared>, id: &str, error: &str) {
-    tracing::warn!(job = %id, error, "job failed");
-    if let Err(e) = shared.store.finish(id, JobState::Failed, Some(error)).await {
-        tracing::error!(job = %id, error = %e, "recording a failure failed");
-    }
+    Outcome::Done
 }
 
 /// One vehicle run on a blocking thread; `None` when stopped.

@@ -1,0 +1,202 @@
+//! What the integration tests share: the real binary on a random loopback port
+//! ([`Server`]), a fresh database per test on SQLite or PostgreSQL ([`Db`]), and HTTP helpers.
+// Each test crate uses a part of this.
+#![allow(dead_code)]
+
+use std::io::{BufRead, BufReader};
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use reqwest::blocking::Client;
+use serde_json::Value;
+
+pub struct Server {
+    pub child: Child,
+    pub base: String,
+}
+
+impl Server {
+    /// In the development mode (no API keys needed).
+    pub fn start(db: &Db, extra: &[&str]) -> Server {
+        let mut args = vec!["--allow-anonymous"];
+        args.extend_from_slice(extra);
+        Server::start_with_keys(db, &args)
+    }
+
+    /// Requiring API keys.
+    pub fn start_with_keys(db: &Db, extra: &[&str]) -> Server {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_quakedrive"))
+            .args(["serve", "--listen", "127.0.0.1:0"])
+            .args(db.args())
+            .args(extra)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("the binary starts");
+        let mut line = String::new();
+        BufReader::new(child.stdout.take().unwrap())
+            .read_line(&mut line)
+            .unwrap();
+        let base = line
+            .trim()
+            .strip_prefix("listening on ")
+            .expect("first line names the address")
+            .to_owned();
+        Server { child, base }
+    }
+
+    pub fn url(&self, path: &str) -> String {
+        format!("{}{path}", self.base)
+    }
+
+    pub fn kill(mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+
+    /// SIGTERM, then waits for the process to exit; returns how long that took and
+    /// whether it exited cleanly.
+    pub fn terminate(mut self) -> (Duration, bool) {
+        let asked = Instant::now();
+        let sent = Command::new("kill")
+            .args(["-TERM", &self.child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(sent.success());
+        let status = self.child.wait().unwrap();
+        (asked.elapsed(), status.success())
+    }
+}
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// The database engines the service runs on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Backend {
+    Sqlite,
+    Postgres,
+}
+
+/// A fresh database for one test: a temporary directory (the SQLite file, or just the
+/// test's files) and, on PostgreSQL, a database of its own, dropped at the end.
+pub struct Db {
+    pub dir: tempfile::TempDir,
+    pub postgres: Option<(String, String)>,
+}
+
+pub fn postgres_admin_url() -> String {
+    std::env::var("QUAKEDRIVE_TEST_POSTGRES")
+        .unwrap_or_else(|_| "postgres://postgres@127.0.0.1:5432/postgres".to_owned())
+}
+
+pub fn on_postgres<T>(
+    work: impl std::future::Future<Output = Result<T, sqlx::Error>>,
+) -> Result<T, sqlx::Error> {
+    tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .unwrap()
+        .block_on(work)
+}
+
+impl Db {
+    /// `None` (after saying why) when PostgreSQL is asked for and cannot be reached.
+    pub fn new(backend: Backend) -> Option<Db> {
+        let dir = tempfile::tempdir().unwrap();
+        if backend == Backend::Sqlite {
+            return Some(Db {
+                dir,
+                postgres: None,
+            });
+        }
+        let admin = postgres_admin_url();
+        let name = format!("quakedrive_test_{}", uuid::Uuid::new_v4().simple());
+        let created = on_postgres(async {
+            use sqlx::Connection;
+            let mut conn = sqlx::PgConnection::connect(&admin).await?;
+            sqlx::Executor::execute(&mut conn, format!("CREATE DATABASE {name}").as_str()).await?;
+            conn.close().await
+        });
+        match created {
+            Ok(()) => {
+                let (base, _) = admin.rsplit_once('/').expect("the URL names a database");
+                Some(Db {
+                    dir,
+                    postgres: Some((admin.clone(), format!("{base}/{name}"))),
+                })
+            }
+            Err(e) if std::env::var_os("QUAKEDRIVE_REQUIRE_POSTGRES").is_some() => {
+                panic!("PostgreSQL at {admin} is required (QUAKEDRIVE_REQUIRE_POSTGRES) but: {e}")
+            }
+            Err(e) => {
+                eprintln!("skipped: no PostgreSQL at {admin} ({e}); set QUAKEDRIVE_TEST_POSTGRES to test on one");
+                None
+            }
+        }
+    }
+
+    pub fn path(&self) -> &Path {
+        self.dir.path()
+    }
+
+    /// The server's flags for this database.
+    pub fn args(&self) -> Vec<String> {
+        let mut args = vec!["--data-dir".to_owned(), self.path().display().to_string()];
+        if let Some((_, url)) = &self.postgres {
+            args.extend(["--database-url".to_owned(), url.clone()]);
+        }
+        args
+    }
+}
+
+impl Drop for Db {
+    fn drop(&mut self) {
+        if let Some((admin, url)) = &self.postgres {
+            let name = url.rsplit('/').next().unwrap_or_default().to_owned();
+            let _ = on_postgres(async {
+                use sqlx::Connection;
+                let mut conn = sqlx::PgConnection::connect(admin).await?;
+                sqlx::Executor::execute(
+                    &mut conn,
+                    format!("DROP DATABASE IF EXISTS {name} WITH (FORCE)").as_str(),
+                )
+                .await?;
+                conn.close().await
+            });
+        }
+    }
+}
+
+/// GET `path` and parse the JSON answer.
+pub fn get_json(c: &Client, s: &Server, path: impl AsRef<str>) -> Value {
+    c.get(s.url(path.as_ref())).send().unwrap().json().unwrap()
+}
+
+pub fn client() -> Client {
+    Client::builder()
+        .timeout(Duration::from_secs(30))
+        .build()
+        .unwrap()
+}
+
+pub fn wait_for(c: &Client, s: &Server, id: &str, state: &str, limit: Duration) -> Value {
+    let start = Instant::now();
+    loop {
+        let job: Value = get_json(c, s, format!("/v1/simulations/{id}"));
+        if job["state"] == state {
+            return job;
+        }
+        assert!(
+            start.elapsed() < limit,
+            "job {id} still {} after {limit:?}",
+            job["state"]
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}

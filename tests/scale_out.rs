@@ -1,0 +1,424 @@
+//! Many processes of the real binary on one PostgreSQL database: an API process and
+//! worker processes sharing studies in shards, killed with SIGKILL mid-study, restarted.
+//! Every run must be stored exactly once and the studies must complete.
+//!
+//! These tests need PostgreSQL (`QUAKEDRIVE_TEST_POSTGRES`, default
+//! `postgres://postgres@127.0.0.1:5432/postgres`); without one they skip with a message,
+//! unless `QUAKEDRIVE_REQUIRE_POSTGRES` is set (as CI does), when they fail. The embedded
+//! SQLite database serves one process, so it has no such test; its single-process
+//! semantics are tested in tests/service.rs.
+
+mod common;
+
+use std::collections::BTreeSet;
+use std::time::{Duration, Instant};
+
+use common::{client, get_json, on_postgres, Backend, Db, Server};
+use quakedrive::example::example_field;
+use quakedrive::sim::{simulate, Origin, Preset, Scenario, SolverOptions, VehicleParams};
+use reqwest::blocking::Client;
+use serde_json::{json, Value};
+
+/// Leases short enough that a killed worker's shards move on within seconds.
+const WORKER: &[&str] = &[
+    "--role",
+    "worker",
+    "--workers",
+    "1",
+    "--lease-s",
+    "2",
+    "--poll-s",
+    "0.2",
+];
+
+/// An API process cutting studies into shards of 20 runs.
+const API: &[&str] = &["--role", "api", "--shard-runs", "20"];
+
+/// 2 vehicles x 25 speeds x 10 origins = 500 runs, 25 shards of 20.
+fn study_500() -> Value {
+    json!({
+        "fields": ["example"],
+        "sweeps": [{
+            "vehicles": ["car", "bus"],
+            "speeds_m_s": {"from": 0, "to": 24, "step": 1},
+            "origins": {"chainages_m": [0, 10, 20, 30, 40, 50, 60, 70, 80, 90]},
+        }],
+        "duration_s": 12,
+    })
+}
+
+fn submit_study(c: &Client, api: &Server, body: &Value) -> String {
+    let r = c.post(api.url("/v1/studies")).json(body).send().unwrap();
+    assert_eq!(r.status().as_u16(), 202);
+    let job: Value = r.json().unwrap();
+    assert_eq!(job["runs_total"], 500);
+    job["id"].as_str().unwrap().to_owned()
+}
+
+/// A query on the test's database.
+fn query<T: Send + Unpin + for<'r> sqlx::FromRow<'r, sqlx::postgres::PgRow>>(
+    db: &Db,
+    sql: &str,
+    id: &str,
+) -> Vec<T> {
+    let url = db.postgres.as_ref().unwrap().1.clone();
+    on_postgres(async move {
+        use sqlx::Connection;
+        let mut conn = sqlx::PgConnection::connect(&url).await?;
+        let rows = sqlx::query_as(sql).bind(id).fetch_all(&mut conn).await?;
+        conn.close().await?;
+        Ok(rows)
+    })
+    .unwrap()
+}
+
+fn job_state(db: &Db, id: &str) -> (String, i64) {
+    query::<(String, i64)>(db, "SELECT state, runs_done FROM jobs WHERE id = $1", id)
+        .pop()
+        .expect("the job exists")
+}
+
+/// Waits (reading the database, not an API) until the job is in `state`.
+fn wait_in_db(db: &Db, id: &str, state: &str, limit: Duration) {
+    let start = Instant::now();
+    loop {
+        let (now, done) = job_state(db, id);
+        if now == state {
+            return;
+        }
+        assert!(
+            now != "failed" && start.elapsed() < limit,
+            "study {id} is {now} ({done} runs) after {:?}, not {state}",
+            start.elapsed()
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// Waits until at least `runs` runs of the job are stored.
+fn wait_for_runs(db: &Db, id: &str, runs: i64) {
+    let start = Instant::now();
+    while job_state(db, id).1 < runs {
+        assert!(start.elapsed() < Duration::from_secs(60), "no progress");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// Every run of the study through the API, paged: each index 0..500 exactly once, and
+/// the stored rows agree.
+fn assert_every_run_once(c: &Client, api: &Server, db: &Db, id: &str) -> Vec<Value> {
+    let mut runs = Vec::new();
+    let mut after = -1;
+    loop {
+        let page = get_json(
+            c,
+            api,
+            format!("/v1/studies/{id}/runs?after={after}&limit=128"),
+        );
+        runs.extend(page["runs"].as_array().unwrap().iter().cloned());
+        match page["next_after"].as_i64() {
+            Some(next) => after = next,
+            None => break,
+        }
+    }
+    let indices: Vec<i64> = runs.iter().map(|r| r["run"].as_i64().unwrap()).collect();
+    assert_eq!(
+        indices,
+        (0..500).collect::<Vec<_>>(),
+        "every run, in order, once"
+    );
+    let (rows, distinct): (i64, i64) = query(
+        db,
+        "SELECT COUNT(*), COUNT(DISTINCT run_index) FROM run_results WHERE job_id = $1",
+        id,
+    )[0];
+    assert_eq!((rows, distinct), (500, 500));
+    let study = get_json(c, api, format!("/v1/studies/{id}"));
+    assert_eq!(study["state"], "succeeded", "{study}");
+    assert_eq!(
+        study["runs_done"], 500,
+        "progress counts each run once: {study}"
+    );
+    assert_eq!(study["shards"]["total"], 25);
+    assert_eq!(study["shards"]["done"], 25);
+    runs
+}
+
+/// A run's stored result is the library's, bit for bit, whoever computed it.
+fn assert_run_matches_library(run: &Value) {
+    let preset = match run["vehicle"].as_str().unwrap() {
+        "car" => Preset::Car,
+        _ => Preset::Bus,
+    };
+    let mut scenario = Scenario::new(
+        VehicleParams::preset(preset),
+        Origin::ChainageM(run["origin_chainage_m"].as_f64().unwrap()),
+        run["speed_m_s"].as_f64().unwrap(),
+    );
+    scenario.duration_s = Some(12.0);
+    let direct = simulate(&example_field(), &scenario, &SolverOptions::default(), None)
+        .unwrap()
+        .summary;
+    assert_eq!(
+        run["summary"]["max_lateral_displacement_window"]["value"]
+            .as_f64()
+            .unwrap(),
+        direct.max_lateral_displacement_window.value,
+        "{run}"
+    );
+}
+
+#[test]
+fn one_api_and_three_workers_complete_a_500_run_study_through_a_worker_kill() {
+    let Some(db) = Db::new(Backend::Postgres) else {
+        return;
+    };
+    let api = Server::start(&db, API);
+    let mut workers: Vec<Option<Server>> =
+        (0..3).map(|_| Some(Server::start(&db, WORKER))).collect();
+    let c = client();
+    let ready = get_json(&c, &api, "/readyz");
+    assert_eq!(ready["ready"], true, "{ready}");
+    assert_eq!(ready["role"], "api");
+    let id = submit_study(&c, &api, &study_500());
+
+    // Mid-study: kill (SIGKILL, no clean-up) a worker that holds a shard.
+    wait_for_runs(&db, &id, 60);
+    let holders: Vec<(i64, i64)> = query(
+        &db,
+        "SELECT w.pid, s.id FROM shards s JOIN workers w ON w.id = s.worker_id
+         WHERE s.job_id = $1 AND s.state = 'running' ORDER BY s.id",
+        &id,
+    );
+    let (pid, shard) = *holders.first().expect("a worker holds a shard mid-study");
+    let victim = workers
+        .iter_mut()
+        .find(|w| w.as_ref().is_some_and(|w| i64::from(w.child.id()) == pid))
+        .expect("the holder is one of the test's workers");
+    victim.take().unwrap().kill();
+
+    wait_in_db(&db, &id, "succeeded", Duration::from_secs(120));
+    let runs = assert_every_run_once(&c, &api, &db, &id);
+    // The killed worker's shard was started again and finished by another worker.
+    let (attempts, state, by) = query::<(i64, String, String)>(
+        &db,
+        "SELECT attempts, state, worker_id FROM shards WHERE id = CAST($1 AS BIGINT)",
+        &shard.to_string(),
+    )[0]
+    .clone();
+    assert_eq!((attempts, state.as_str()), (2, "done"));
+    assert!(
+        !by.contains(&format!(":{pid}:")),
+        "{by} is not the killed worker"
+    );
+    // The work was shared: every live worker finished shards.
+    let finishers: Vec<(String,)> = query(
+        &db,
+        "SELECT DISTINCT worker_id FROM shards WHERE job_id = $1",
+        &id,
+    );
+    assert!(finishers.len() >= 2, "{finishers:?}");
+    for run in [&runs[0], &runs[257], &runs[499]] {
+        assert_run_matches_library(run);
+    }
+    // The killed worker's lease expiry shows in the attempts, and nothing failed.
+    let study = get_json(&c, &api, format!("/v1/studies/{id}"));
+    assert_eq!(study["attempts"], 2, "{study}");
+}
+
+#[test]
+fn workers_carry_on_without_the_api_and_everything_survives_a_restart() {
+    let Some(db) = Db::new(Backend::Postgres) else {
+        return;
+    };
+    let api = Server::start(&db, API);
+    let w1 = Server::start(&db, WORKER);
+    let w2 = Server::start(&db, WORKER);
+    let c = client();
+    let first = submit_study(&c, &api, &study_500());
+    wait_for_runs(&db, &first, 20);
+    api.kill();
+    // No API: the workers finish the study.
+    wait_in_db(&db, &first, "succeeded", Duration::from_secs(120));
+
+    // A new API reads it; a second study is cut off mid-way by killing every process.
+    let api = Server::start(&db, API);
+    let before = assert_every_run_once(&c, &api, &db, &first);
+    let second = submit_study(&c, &api, &study_500());
+    wait_for_runs(&db, &second, 60);
+    for s in [api, w1, w2] {
+        s.kill();
+    }
+    let (state, done) = job_state(&db, &second);
+    assert_eq!(state, "running");
+    assert!(done < 500, "killed mid-study ({done} runs)");
+
+    // Restart everything: the first study is intact, the second completes.
+    let api = Server::start(&db, API);
+    let _w1 = Server::start(&db, WORKER);
+    let _w2 = Server::start(&db, WORKER);
+    assert_eq!(assert_every_run_once(&c, &api, &db, &first), before);
+    wait_in_db(&db, &second, "succeeded", Duration::from_secs(120));
+    let runs = assert_every_run_once(&c, &api, &db, &second);
+    assert_run_matches_library(&runs[321]);
+}
+
+#[test]
+fn cancelling_reaches_workers_in_other_processes_within_a_second() {
+    let Some(db) = Db::new(Backend::Postgres) else {
+        return;
+    };
+    let api = Server::start(&db, API);
+    let _w1 = Server::start(&db, WORKER);
+    let _w2 = Server::start(&db, WORKER);
+    let c = client();
+    let id = submit_study(&c, &api, &study_500());
+    wait_for_runs(&db, &id, 20);
+    let asked = Instant::now();
+    let r = c
+        .post(api.url(&format!("/v1/studies/{id}/cancel")))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 202);
+    wait_in_db(&db, &id, "cancelled", Duration::from_secs(10));
+    let took = asked.elapsed();
+    assert!(
+        took < Duration::from_millis(1500),
+        "cancelled after {took:?}"
+    );
+    // Nothing runs any more: no shard is held, and progress stays put.
+    let held: Vec<(i64,)> = query(
+        &db,
+        "SELECT id FROM shards WHERE job_id = $1 AND state = 'running'",
+        &id,
+    );
+    assert!(held.is_empty(), "{held:?}");
+    let done = job_state(&db, &id).1;
+    std::thread::sleep(Duration::from_millis(500));
+    assert_eq!(job_state(&db, &id).1, done);
+    assert!(done < 500);
+}
+
+#[test]
+fn a_shard_whose_worker_is_lost_too_often_fails_its_job_naming_the_worker() {
+    let Some(db) = Db::new(Backend::Postgres) else {
+        return;
+    };
+    let api = Server::start(&db, API);
+    let once: Vec<&str> = WORKER
+        .iter()
+        .copied()
+        .chain(["--max-attempts", "1"])
+        .collect();
+    let w1 = Server::start(&db, &once);
+    let c = client();
+    let id = submit_study(&c, &api, &study_500());
+    wait_for_runs(&db, &id, 1);
+    let pid = w1.child.id();
+    w1.kill();
+    // Another worker finds the expired lease; one start was all that was allowed.
+    let _w2 = Server::start(&db, &once);
+    let start = Instant::now();
+    let study = loop {
+        let study = get_json(&c, &api, format!("/v1/studies/{id}"));
+        if study["state"] == "failed" {
+            break study;
+        }
+        assert!(start.elapsed() < Duration::from_secs(30), "{study}");
+        std::thread::sleep(Duration::from_millis(100));
+    };
+    let error = study["error"].as_str().unwrap();
+    assert!(
+        error.contains(&format!(":{pid}:")) && error.contains("stopped renewing its lease"),
+        "{error}"
+    );
+    // What was stored stays readable.
+    let page = get_json(&c, &api, format!("/v1/studies/{id}/runs?limit=5000"));
+    let runs: BTreeSet<i64> = page["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["run"].as_i64().unwrap())
+        .collect();
+    assert_eq!(runs.len() as i64, study["runs_done"].as_i64().unwrap());
+}
+
+#[test]
+fn separate_roles_are_refused_on_the_embedded_database() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_quakedrive"))
+        .args([
+            "serve",
+            "--listen",
+            "127.0.0.1:0",
+            "--role",
+            "worker",
+            "--data-dir",
+        ])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("--role worker needs PostgreSQL"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn an_api_process_streams_the_progress_a_worker_process_makes() {
+    let Some(db) = Db::new(Backend::Postgres) else {
+        return;
+    };
+    let api = Server::start(&db, API);
+    let c = client();
+    let runs: Vec<Value> = (0..20)
+        .map(|i| json!({"vehicle": "car", "speed_m_s": 20.0, "origin_chainage_m": 10.0 * i as f64}))
+        .collect();
+    let r = c
+        .post(api.url("/v1/simulations"))
+        .json(&json!({"field": "example", "vehicles": runs}))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 202);
+    let id = r.json::<Value>().unwrap()["id"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    // Queued: the API runs nothing. The worker started afterwards finds it at its first
+    // look; its progress reaches the API's event stream only through the database's
+    // notifications.
+    let stream = c
+        .get(api.url(&format!("/v1/simulations/{id}/events")))
+        .send()
+        .unwrap();
+    let worker = Server::start(&db, WORKER);
+    let text = stream.text().unwrap();
+    let states: Vec<Value> = text
+        .split("\n\n")
+        .filter_map(|block| block.lines().find_map(|l| l.strip_prefix("data: ")))
+        .map(|data| serde_json::from_str(data).unwrap())
+        .collect();
+    let last = states.last().expect("some events");
+    assert_eq!(last["state"], "succeeded", "{text}");
+    assert_eq!(last["runs_done"], 20);
+    assert!(states.len() >= 3, "queued, progress, the end: {text}");
+    let metrics = c
+        .get(worker.url("/metrics"))
+        .send()
+        .unwrap()
+        .text()
+        .unwrap();
+    assert!(
+        metrics.contains("quakedrive_shard_duration_seconds_count 1"),
+        "{metrics}"
+    );
+    assert!(
+        metrics.contains("quakedrive_worker_processes_live 1"),
+        "{metrics}"
+    );
+    // A worker serves only health and metrics.
+    let r = c.get(worker.url("/v1/vehicles")).send().unwrap();
+    assert_eq!(r.status().as_u16(), 404);
+}
