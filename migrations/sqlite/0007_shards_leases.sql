@@ -28,7 +28,9 @@ CREATE TABLE shards (
     UNIQUE (job_id, shard_index)
 );
 
-CREATE INDEX shards_claim ON shards (state, id);
+-- The claim walks the claimable shards in id order (the oldest first); finished ones
+-- leave this index.
+CREATE INDEX shards_claimable ON shards (id) WHERE state IN ('queued', 'running');
 CREATE INDEX shards_worker ON shards (worker_id, state);
 
 -- Jobs waiting or interrupted by the upgrade become one shard each, queued.

@@ -110,6 +110,10 @@ struct ScaleOutArgs {
     /// Seconds between an idle worker's looks for work when no notification came.
     #[arg(long, env = "QUAKEDRIVE_POLL_S", default_value_t = 2.0)]
     poll_s: f64,
+    /// Connections to PostgreSQL this process may hold (default 16), plus one that
+    /// listens for notifications; size PostgreSQL's max_connections for all processes.
+    #[arg(long, env = "QUAKEDRIVE_DB_MAX_CONNECTIONS")]
+    db_max_connections: Option<u32>,
 }
 
 // Parsed once per process: the size of its variants does not matter.
@@ -537,6 +541,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 max_attempts: scale_out.max_attempts,
                 shard_runs: scale_out.shard_runs,
                 poll_s: scale_out.poll_s,
+                db_max_connections: scale_out.db_max_connections,
             };
             let runtime = tokio::runtime::Runtime::new().map_err(|e| e.to_string())?;
             runtime.block_on(crate::service::run(settings))

@@ -98,6 +98,9 @@ pub struct Settings {
     pub shard_runs: usize,
     /// How often idle workers look for work without a notification [s].
     pub poll_s: f64,
+    /// Connections to PostgreSQL this process may hold (default 16), besides the one
+    /// listening for notifications.
+    pub db_max_connections: Option<u32>,
 }
 
 /// Runs the service until Ctrl-C or SIGTERM, then shuts down gracefully: stops taking
@@ -111,7 +114,7 @@ pub async fn run(settings: Settings) -> Result<(), String> {
             settings.listen
         ));
     }
-    let store = Store::open(&settings.database).await?;
+    let store = Store::open_with_pool(&settings.database, settings.db_max_connections).await?;
     let postgres_url = match (&settings.database, store.backend()) {
         (Database::Url(url), store::Backend::Postgres) => Some(url.clone()),
         _ => None,

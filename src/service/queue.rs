@@ -165,7 +165,9 @@ impl Store {
 
     /// Claims the oldest claimable shard for `worker`, under a lease of `lease_ms`:
     /// a queued one, or one whose lease expired and that was started fewer than
-    /// `max_attempts` times. Marks its job running.
+    /// `max_attempts` times. Marks its job running. (Shards of cancelled or ended jobs
+    /// are retired when the job ends, so the claim need not look at the jobs; a cancel
+    /// racing the claim is seen in the returned job.)
     pub async fn claim_shard(
         &self,
         worker: &str,
@@ -176,17 +178,16 @@ impl Store {
             // One writer at a time: the single UPDATE cannot hand a shard out twice.
             Backend::Sqlite => "",
             // Lock the chosen row; concurrent claims skip it instead of waiting.
-            Backend::Postgres => "FOR UPDATE OF s SKIP LOCKED",
+            Backend::Postgres => "FOR UPDATE SKIP LOCKED",
         };
         let sql = format!(
             "UPDATE shards SET state = 'running', attempts = attempts + 1, worker_id = $1,
                  lease_expires_ms = {now} + $2
              WHERE id = (
-                 SELECT s.id FROM shards s JOIN jobs j ON j.id = s.job_id
-                 WHERE s.state IN ('queued', 'running')
-                   AND (s.state = 'queued' OR (s.lease_expires_ms < {now} AND s.attempts < $3))
-                   AND j.state IN ('queued', 'running') AND j.cancel_requested = 0
-                 ORDER BY s.id LIMIT 1 {lock})
+                 SELECT id FROM shards
+                 WHERE state IN ('queued', 'running')
+                   AND (state = 'queued' OR (lease_expires_ms < {now} AND attempts < $3))
+                 ORDER BY id LIMIT 1 {lock})
              RETURNING id, job_id, shard_index, first_run, end_run, attempts",
             now = self.now_ms()
         );
@@ -214,11 +215,19 @@ impl Store {
         .bind(attempts)
         .fetch_optional(&mut *tx)
         .await?;
+        let Some(job) = job.as_ref().map(job_from_row) else {
+            // Its job ended meanwhile (the reaper had not yet retired the shard).
+            sqlx::query(
+                "UPDATE shards SET state = 'cancelled', lease_expires_ms = NULL WHERE id = $1",
+            )
+            .bind(shard.get::<i64, _>("id"))
+            .execute(&mut *tx)
+            .await?;
+            tx.commit().await?;
+            return Box::pin(self.claim_shard(worker, lease_ms, max_attempts)).await;
+        };
         self.notify(&mut *tx, channel::CHANGE, &job_id).await?;
         tx.commit().await?;
-        let Some(job) = job.as_ref().map(job_from_row) else {
-            return Ok(None);
-        };
         Ok(Some(claim_from_row(&shard, job)))
     }
 
@@ -503,7 +512,8 @@ impl Store {
         sqlx::query(&format!(
             "UPDATE shards SET state = 'cancelled', lease_expires_ms = NULL
              WHERE state IN ('queued', 'running') AND (lease_expires_ms IS NULL OR lease_expires_ms < {now})
-               AND job_id IN (SELECT id FROM jobs WHERE state IN ('succeeded', 'failed', 'cancelled'))"
+               AND EXISTS (SELECT 1 FROM jobs j WHERE j.id = shards.job_id
+                           AND j.state IN ('succeeded', 'failed', 'cancelled'))"
         ))
         .execute(self.pool())
         .await?;

@@ -190,6 +190,15 @@ impl Store {
     /// Opens the database (creating an embedded one when missing) and applies the
     /// migrations of its engine.
     pub async fn open(database: &Database) -> Result<Store, String> {
+        Store::open_with_pool(database, None).await
+    }
+
+    /// As [`Store::open`], with at most `max_connections` connections to PostgreSQL
+    /// (default 16; SQLite always has 8).
+    pub async fn open_with_pool(
+        database: &Database,
+        max_connections: Option<u32>,
+    ) -> Result<Store, String> {
         sqlx::any::install_default_drivers();
         let url = match database {
             Database::SqliteDir(dir) => {
@@ -212,7 +221,10 @@ impl Store {
             ));
         };
         let pool = AnyPoolOptions::new()
-            .max_connections(if backend == Backend::Sqlite { 8 } else { 16 })
+            .max_connections(match backend {
+                Backend::Sqlite => 8,
+                Backend::Postgres => max_connections.unwrap_or(16).max(2),
+            })
             .acquire_timeout(std::time::Duration::from_secs(10))
             .after_connect(move |conn, _| {
                 Box::pin(async move {

@@ -316,7 +316,7 @@ async fn run_shard(shared: &Arc<Shared>, claim: Claim, interrupt: &watch::Receiv
         stop.store(true, Ordering::SeqCst);
     }
     tracing::info!(job = %id, kind = %claim.job.kind, shard = claim.shard_index,
-        runs = ?claim.runs, attempt = claim.attempts, "shard started");
+        runs = ?claim.runs, attempt = claim.attempts, worker = %shared.identity.id, "shard started");
     let _ = shared.changes.send(id.clone());
     let outcome = if claim.job.kind == "study" {
         super::studies::run_shard(shared, &claim, &stop).await
