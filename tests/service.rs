@@ -1335,6 +1335,54 @@ fn the_readme_tour_works_with_a_key_an_at2_record_and_opensees_output(backend: B
     assert!(lateral > 1e-3 && lateral < 2.0, "{summary}");
 }
 
+/// A study cut into shards survives SIGKILL of its process: after the restart the shards
+/// resume with the runs not stored, and every run is stored exactly once.
+fn a_sharded_study_survives_a_crash_with_every_run_once(backend: Backend) {
+    let Some(db) = Db::new(backend) else { return };
+    let args = ["--shard-runs", "20", "--lease-s", "2"];
+    let s = Server::start(&db, &args);
+    let c = client();
+    let body = json!({"fields": ["example"], "sweeps": [{
+        "vehicles": ["car", "bus"],
+        "speeds_m_s": {"from": 0, "to": 24, "step": 1},
+        "origins": {"chainages_m": [0, 10, 20, 30, 40, 50, 60, 70, 80, 90]},
+    }], "duration_s": 12});
+    let r = c.post(s.url("/v1/studies")).json(&body).send().unwrap();
+    assert_eq!(r.status().as_u16(), 202);
+    let id = r.json::<Value>().unwrap()["id"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    let study = |s: &Server| get_json(&c, s, format!("/v1/studies/{id}"));
+    let start = Instant::now();
+    while study(&s)["runs_done"].as_i64().unwrap() < 60 {
+        assert!(start.elapsed() < Duration::from_secs(60));
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    s.kill();
+    let s = Server::start(&db, &args);
+    let done = loop {
+        let job = study(&s);
+        if job["state"] == "succeeded" {
+            break job;
+        }
+        assert!(start.elapsed() < Duration::from_secs(120), "{job}");
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    assert_eq!(done["runs_done"], 500, "{done}");
+    assert_eq!(done["shards"]["total"], 25);
+    assert_eq!(done["shards"]["done"], 25);
+    assert!(done["attempts"].as_i64().unwrap() >= 2, "{done}");
+    let page = get_json(&c, &s, format!("/v1/studies/{id}/runs?limit=5000"));
+    let runs: Vec<i64> = page["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["run"].as_i64().unwrap())
+        .collect();
+    assert_eq!(runs, (0..500).collect::<Vec<_>>());
+}
+
 fn the_papers_fig6_study_runs_in_one_call_and_adds_up(backend: Backend) {
     let Some(db) = Db::new(backend) else { return };
     let s = Server::start(&db, &[]);
@@ -1657,6 +1705,7 @@ fn studies_scale_to_target_pgas_fit_fragility_and_cancel(backend: Backend) {
 
 on_both_backends!(
     a_simulation_goes_from_submission_to_result,
+    a_sharded_study_survives_a_crash_with_every_run_once,
     bad_requests_get_problem_documents,
     retries_with_an_idempotency_key_create_one_job_and_cancel_stops_one,
     a_full_queue_answers_503_with_retry_after,

@@ -1,8 +1,9 @@
 //! Studies as jobs: `POST /v1/studies` queues many runs over one or more fields (the
-//! earthquakes); a worker runs them in parallel on every solver thread, storing results
-//! in batches as they finish, so partial results are readable while it runs; a study
-//! interrupted by a crash resumes with the runs it has not stored. Aggregates (curves,
-//! fragility, ranking) are computed from the stored summaries on request.
+//! earthquakes), cut into shards that many workers share; a worker runs a shard's runs in
+//! parallel on every solver thread, storing results in batches as they finish, so partial
+//! results are readable while it runs; a shard interrupted by a crash resumes elsewhere
+//! with the runs not stored. Aggregates (curves, fragility, ranking) are computed from the
+//! stored summaries on request.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
