@@ -10,6 +10,7 @@ pub mod cli;
 pub mod example;
 pub mod input;
 pub mod measures;
+pub mod modal;
 pub mod plot;
 mod rng;
 pub mod service;

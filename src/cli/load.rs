@@ -118,8 +118,56 @@ pub struct Loaded {
     pub notes: Vec<String>,
 }
 
-/// Reads the ground motion and (optionally) the bridge into an excitation field.
-pub fn load_field(ground: &GroundArgs, bridge: Option<&BridgeArgs>) -> Result<Loaded, String> {
+/// A modal model: a JSON file, or a modes table with its shapes and node tables.
+pub fn read_modal_model(
+    modes: &Path,
+    shapes: Option<&Path>,
+    nodes: Option<&Path>,
+) -> Result<crate::modal::ModalModel, String> {
+    let name = |p: &Path| p.display().to_string();
+    let text = read_text(modes)?;
+    match (shapes, nodes) {
+        (None, None) => {
+            crate::input::modal::read_modal_json(&text, &name(modes)).map_err(|e| e.to_string())
+        }
+        (Some(shapes), Some(nodes)) => {
+            let table = crate::input::bridge::read_node_table(&read_text(nodes)?, &name(nodes))
+                .map_err(|e| e.to_string())?;
+            crate::input::modal::read_modal_csv(
+                &text,
+                &name(modes),
+                &read_text(shapes)?,
+                &name(shapes),
+                table,
+            )
+            .map_err(|e| e.to_string())
+        }
+        _ => Err(
+            "--shapes and --nodes go together (the CSV layout); a JSON model needs neither".into(),
+        ),
+    }
+}
+
+/// Reads the ground motion onto the deck axes and prints the readers' and the mapping's
+/// notes.
+pub fn load_ground(ground: &GroundArgs) -> Result<crate::sim::GroundMotion, String> {
+    let (motion, mapping, notes) = read_ground(ground)?;
+    for note in &notes {
+        eprintln!("note: {note}");
+    }
+    for (axis, source) in ["X", "Y", "Z"].iter().zip(&mapping.sources) {
+        eprintln!(
+            "note: deck {axis} <- {}",
+            source.as_deref().unwrap_or("no motion")
+        );
+    }
+    Ok(motion)
+}
+
+/// The ground motion on the deck axes, which component went where, and the notes.
+fn read_ground(
+    ground: &GroundArgs,
+) -> Result<(crate::sim::GroundMotion, MappingReport, Vec<String>), String> {
     if ground.files.is_empty() {
         return Err("--ground needs at least one record file".into());
     }
@@ -147,6 +195,12 @@ pub fn load_field(ground: &GroundArgs, bridge: Option<&BridgeArgs>) -> Result<Lo
         .apply(&all, &label)
         .map_err(|e: InputError| e.to_string())?;
     notes.extend(mapping.notes.iter().cloned());
+    Ok((motion, mapping, notes))
+}
+
+/// Reads the ground motion and (optionally) the bridge into an excitation field.
+pub fn load_field(ground: &GroundArgs, bridge: Option<&BridgeArgs>) -> Result<Loaded, String> {
+    let (motion, mapping, mut notes) = read_ground(ground)?;
     let recording = bridge.map(read_bridge).transpose()?;
     let bridge_name = bridge
         .map(|b| b.files[0].display().to_string())

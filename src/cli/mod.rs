@@ -200,6 +200,39 @@ enum Command {
     /// Run the HTTP service on an embedded SQLite database in --data-dir, or on the
     /// PostgreSQL database of --database-url.
     Serve(ServeArgs),
+    /// Compute a bridge deck's absolute accelerations under a ground motion from the
+    /// bridge's modes (modal superposition) and write them as a deck-response JSON file,
+    /// which `simulate --bridge` and the service's uploads read like FE output.
+    DeckResponse {
+        #[command(flatten)]
+        ground: GroundFlags,
+        /// The modal model: a JSON file (docs/inputs.md), or the modes table (CSV:
+        /// mode, period_s, damping_ratio, gamma_x/y/z, ...) with --shapes and --nodes.
+        #[arg(long, value_name = "FILE")]
+        modes: PathBuf,
+        /// The mode-shape table (CSV: mode, node_id, phi_x, phi_y, phi_z).
+        #[arg(long, value_name = "FILE", requires = "nodes")]
+        shapes: Option<PathBuf>,
+        /// The deck node table (node id, chainage), any layout `simulate` reads.
+        #[arg(long, value_name = "FILE")]
+        nodes: Option<PathBuf>,
+        /// Use the first N modes (default: all).
+        #[arg(long, value_name = "N")]
+        use_modes: Option<usize>,
+        /// Output time step [s] (default: the record's).
+        #[arg(long)]
+        dt: Option<f64>,
+        /// Length [s] (default: the record's; beyond it the bridge vibrates freely).
+        #[arg(long)]
+        duration: Option<f64>,
+        /// `exact` (for a record linear between samples) or `newmark-average` (as
+        /// OpenSees steps, to reproduce its time histories).
+        #[arg(long, default_value = "exact", value_parser = parse_integrator)]
+        integrator: crate::modal::Integrator,
+        /// Where to write the deck response (JSON); `-` for stdout.
+        #[arg(long, default_value = "-")]
+        out: PathBuf,
+    },
     /// Print the service's OpenAPI 3.1 document (what `/openapi.json` serves and
     /// `openapi/openapi.json` holds).
     Openapi,
@@ -328,6 +361,14 @@ fn parse_selector(text: &str) -> Result<Selector, String> {
 fn parse_units(text: &str) -> Result<AccelUnits, String> {
     AccelUnits::parse(text)
         .ok_or_else(|| format!("`{text}`: units must be g, gal (cm/s^2) or m/s2"))
+}
+
+fn parse_integrator(text: &str) -> Result<crate::modal::Integrator, String> {
+    match text {
+        "exact" => Ok(crate::modal::Integrator::Exact),
+        "newmark-average" | "newmark_average" => Ok(crate::modal::Integrator::NewmarkAverage),
+        other => Err(format!("`{other}`: give `exact` or `newmark-average`")),
+    }
 }
 
 fn parse_format(text: &str) -> Result<MotionFormat, String> {
@@ -568,6 +609,50 @@ fn run(cli: Cli) -> Result<(), String> {
                 periods,
                 damping,
             )?)
+        }
+        Command::DeckResponse {
+            ground,
+            modes,
+            shapes,
+            nodes,
+            use_modes,
+            dt,
+            duration,
+            integrator,
+            out,
+        } => {
+            let ground = GroundArgs {
+                files: ground.ground,
+                format: ground.ground_format,
+                units: ground.ground_units,
+                dt_s: ground.ground_dt,
+                axes: ground.axes,
+            };
+            let model = load::read_modal_model(&modes, shapes.as_deref(), nodes.as_deref())?;
+            let motion = load::load_ground(&ground)?;
+            let options = crate::modal::ModalOptions {
+                dt_s: dt,
+                duration_s: duration,
+                modes: use_modes,
+                integrator,
+            };
+            let components = [
+                motion.component(0),
+                motion.component(1),
+                motion.component(2),
+            ];
+            let response = crate::modal::deck_response(&model, motion.dt_s(), components, &options)
+                .map_err(|e| e.to_string())?;
+            for note in &response.notes {
+                eprintln!("note: {note}");
+            }
+            let text = crate::input::bridge::write_json(&response);
+            if out.as_os_str() == "-" {
+                println!("{text}");
+                Ok(())
+            } else {
+                std::fs::write(&out, text).map_err(|e| format!("{}: {e}", out.display()))
+            }
         }
         Command::Simulate {
             ground,

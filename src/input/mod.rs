@@ -10,6 +10,7 @@ pub mod assemble;
 pub mod axes;
 pub mod bridge;
 pub mod describe;
+pub mod modal;
 pub mod motion;
 
 use serde::{Deserialize, Serialize};
