@@ -1383,6 +1383,176 @@ fn a_sharded_study_survives_a_crash_with_every_run_once(backend: Backend) {
     assert_eq!(runs, (0..500).collect::<Vec<_>>());
 }
 
+/// A bridge described by its modes: stored (JSON or the CSV layout), its deck response to
+/// an uploaded record computed by the service and stored like an upload, and a simulation
+/// run on it; bad models and requests are named.
+fn bridge_models_give_deck_responses_without_an_fe_program(backend: Backend) {
+    let Some(db) = Db::new(backend) else { return };
+    let files = tempfile::tempdir().unwrap();
+    write_inputs(files.path());
+    let s = Server::start(&db, &[]);
+    let c = client();
+    let record = std::fs::read(files.path().join("record.txt")).unwrap();
+    let r = c
+        .post(s.url("/v1/ground-motions?units=gal"))
+        .body(record)
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 201);
+    let gm = r.json::<Value>().unwrap()["ground_motion"]["id"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    // Two lateral modes of a 100 m deck; they hold half the mass: a warning.
+    let shape = |k: f64| -> Vec<f64> {
+        (0..5)
+            .map(|j| 1e-3 * (k * std::f64::consts::PI * j as f64 / 4.0).sin())
+            .collect()
+    };
+    let model = json!({
+        "nodes": (0..5).map(|j| json!({"id": format!("{}", j + 1), "chainage_m": 25.0 * j as f64})).collect::<Vec<_>>(),
+        "modes": [
+            {"period_s": 0.8, "damping_ratio": 0.02, "participation": [0.0, 600.0, 0.0],
+             "shape": [vec![0.0; 5], shape(1.0), vec![0.0; 5]]},
+            {"period_s": 0.3, "damping_ratio": 0.03, "participation": [0.0, 100.0, 0.0],
+             "shape": [vec![0.0; 5], shape(3.0), vec![0.0; 5]]},
+        ],
+        "total_mass_kg": 740_000.0,
+    });
+    let r = c
+        .post(s.url("/v1/bridge-models?name=viaduct"))
+        .json(&model)
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 201, "{}", r.text().unwrap());
+    let created: Value = r.json().unwrap();
+    let id = created["bridge_model"]["id"].as_str().unwrap().to_owned();
+    assert_eq!(created["bridge_model"]["modes"], 2);
+    let share = created["bridge_model"]["effective_mass_share"][1]
+        .as_f64()
+        .unwrap();
+    assert!((share - (600.0f64.powi(2) + 100.0f64.powi(2)) / 740_000.0).abs() < 1e-9);
+    assert!(
+        created["warnings"].as_array().unwrap().iter().any(|w| w
+            .as_str()
+            .unwrap()
+            .contains("50.0 % of the effective mass in Y")),
+        "{created}"
+    );
+    let got = get_json(&c, &s, format!("/v1/bridge-models/{id}"));
+    assert_eq!(got["modes"][1]["period_s"], 0.3);
+
+    let r = c
+        .post(s.url(&format!("/v1/bridge-models/{id}/responses")))
+        .json(&json!({"ground_motion": gm}))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 201, "{}", r.text().unwrap());
+    let response: Value = r.json().unwrap();
+    let br = response["bridge_response"]["id"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    assert_eq!(response["bridge_response"]["nodes"], 5);
+    assert_eq!(
+        response["bridge_response"]["bridge_id"],
+        created["bridge_model"]["bridge_id"]
+    );
+    let notes = response["notes"].to_string();
+    assert!(
+        notes.contains("modal superposition of 2 of 2 modes"),
+        "{notes}"
+    );
+    let (code, job) = submit(
+        &c,
+        &s,
+        &json!({"field": {"ground_motion": gm, "bridge_response": br},
+                "vehicles": [{"vehicle": "car", "speed_m_s": 20.0}]}),
+    );
+    assert_eq!(code, 202, "{job}");
+    let done = wait_for(
+        &c,
+        &s,
+        job["id"].as_str().unwrap(),
+        "succeeded",
+        Duration::from_secs(60),
+    );
+    assert_eq!(done["runs_done"], 1);
+
+    // The CSV layout, as multipart parts.
+    let modes = "mode,period_s,damping_ratio,gamma_x,gamma_y,gamma_z\n1,0.8,0.02,0,600,0\n";
+    let shapes: String = std::iter::once("mode,node_id,phi_x,phi_y,phi_z\n".to_owned())
+        .chain(
+            shape(1.0)
+                .iter()
+                .enumerate()
+                .map(|(j, v)| format!("1,{},0,{v},0\n", j + 1)),
+        )
+        .collect();
+    let nodes = "node,chainage_m\n1,0\n2,25\n3,50\n4,75\n5,100\n";
+    let part = |text: &str, name: &str| {
+        reqwest::blocking::multipart::Part::text(text.to_owned()).file_name(name.to_owned())
+    };
+    let form = reqwest::blocking::multipart::Form::new()
+        .part("modes", part(modes, "modes.csv"))
+        .part("shapes", part(&shapes, "shapes.csv"))
+        .part("nodes", part(nodes, "nodes.csv"));
+    let r = c
+        .post(s.url("/v1/bridge-models"))
+        .multipart(form)
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 201, "{}", r.text().unwrap());
+    let csv: Value = r.json().unwrap();
+    assert_eq!(csv["bridge_model"]["modes"], 1);
+    assert!(csv["warnings"][0]
+        .as_str()
+        .unwrap()
+        .contains("total mass is unknown"));
+
+    // Bad input, named.
+    let form = reqwest::blocking::multipart::Form::new()
+        .part("modes", part(&modes.replace("0.02", "2"), "modes.csv"))
+        .part("shapes", part(&shapes, "shapes.csv"))
+        .part("nodes", part(nodes, "nodes.csv"));
+    let r = c
+        .post(s.url("/v1/bridge-models"))
+        .multipart(form)
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 400);
+    let problem: Value = r.json().unwrap();
+    assert!(
+        problem["detail"]
+            .as_str()
+            .unwrap()
+            .contains("modes.csv: mode 1: damping_ratio"),
+        "{problem}"
+    );
+    let r = c
+        .post(s.url(&format!("/v1/bridge-models/{id}/responses")))
+        .json(&json!({"ground_motion": "nope"}))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 400);
+    assert!(r
+        .text()
+        .unwrap()
+        .contains("ground_motion: no ground motion nope"));
+    let r = c
+        .post(s.url(&format!("/v1/bridge-models/{id}/responses")))
+        .json(&json!({"ground_motion": gm, "dt_s": -1}))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 400);
+    let r = c
+        .post(s.url("/v1/bridge-models/nope/responses"))
+        .json(&json!({"ground_motion": gm}))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 404);
+}
+
 fn the_papers_fig6_study_runs_in_one_call_and_adds_up(backend: Backend) {
     let Some(db) = Db::new(backend) else { return };
     let s = Server::start(&db, &[]);
@@ -1705,6 +1875,7 @@ fn studies_scale_to_target_pgas_fit_fragility_and_cancel(backend: Backend) {
 
 on_both_backends!(
     a_simulation_goes_from_submission_to_result,
+    bridge_models_give_deck_responses_without_an_fe_program,
     a_sharded_study_survives_a_crash_with_every_run_once,
     bad_requests_get_problem_documents,
     retries_with_an_idempotency_key_create_one_job_and_cancel_stops_one,

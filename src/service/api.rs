@@ -20,7 +20,7 @@ use super::request::SimulationRequest;
 use super::store::InputTable;
 use super::store::{Job, JobState, NewJob};
 use super::worker::{FieldError, Shared};
-use super::{bridges, studies, uploads, vehicles};
+use super::{bridge_models, bridges, studies, uploads, vehicles};
 
 /// Settings the handlers need.
 #[derive(Debug, Clone)]
@@ -119,6 +119,8 @@ fn json_routes() -> OpenApiRouter<ApiState> {
         .routes(routes!(uploads::get_bridge_response))
         .routes(routes!(bridges::create_bridge, bridges::list_bridges))
         .routes(routes!(bridges::get_bridge))
+        .routes(routes!(bridge_models::get_bridge_model))
+        .routes(routes!(bridge_models::compute_response))
         .routes(routes!(vehicles::list_vehicles, vehicles::create_vehicle))
         .routes(routes!(vehicles::get_vehicle, vehicles::delete_vehicle))
         .routes(routes!(studies::submit_study))
@@ -136,6 +138,7 @@ fn upload_routes() -> OpenApiRouter<ApiState> {
     OpenApiRouter::new()
         .routes(routes!(uploads::upload_ground_motion))
         .routes(routes!(uploads::upload_bridge_response))
+        .routes(routes!(bridge_models::create_bridge_model))
 }
 
 /// Every route with its documentation (no state or limits yet).

@@ -13,6 +13,7 @@
 pub mod api;
 pub mod arrays;
 pub mod auth;
+pub mod bridge_models;
 pub mod bridges;
 pub mod error;
 pub mod inputs;

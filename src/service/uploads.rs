@@ -22,16 +22,17 @@ use crate::input::motion::read_record;
 use crate::input::{AccelUnits, Component, MotionFormat, ReadOptions, Record, RecordMetadata};
 
 /// One uploaded file: its name and bytes.
-struct Upload {
+pub(super) struct Upload {
     /// Multipart field name (`file`, `nodes`, `X` ...), or `file` for a raw body.
-    field: String,
-    name: String,
-    bytes: Bytes,
+    pub(super) field: String,
+    /// The file name the client gave (or the field's name).
+    pub(super) name: String,
+    pub(super) bytes: Bytes,
 }
 
 /// The files of a request: the parts of a multipart body, or the raw body as one file
 /// called `default_name`.
-async fn uploads(request: Request, default_name: &str) -> Result<Vec<Upload>, ApiError> {
+pub(super) async fn uploads(request: Request, default_name: &str) -> Result<Vec<Upload>, ApiError> {
     let is_multipart = request
         .headers()
         .get(header::CONTENT_TYPE)
@@ -74,7 +75,7 @@ async fn uploads(request: Request, default_name: &str) -> Result<Vec<Upload>, Ap
 }
 
 /// Runs parsing and measuring on a blocking thread; its error is the client's (400).
-async fn off_thread<T: Send + 'static>(
+pub(super) async fn off_thread<T: Send + 'static>(
     work: impl FnOnce() -> Result<T, String> + Send + 'static,
 ) -> Result<T, ApiError> {
     tokio::task::spawn_blocking(work)
@@ -84,7 +85,7 @@ async fn off_thread<T: Send + 'static>(
 }
 
 /// Another tenant's inputs answer as if they did not exist: 404 unless `tenant` owns `id`.
-async fn require_owned(
+pub(super) async fn require_owned(
     state: &ApiState,
     table: InputTable,
     id: &str,

@@ -1,0 +1,348 @@
+//! Modal bridge models as resources: `POST /v1/bridge-models` stores a bridge's modes (and
+//! its deck node table as a bridge); `POST /v1/bridge-models/{id}/responses` computes the
+//! deck's response to a stored ground motion by modal superposition ([`crate::modal`]) and
+//! stores it as a bridge response, exactly like an uploaded one. No FE program involved.
+
+use axum::extract::{Path, Query, Request, State};
+use axum::http::{header, StatusCode};
+use axum::response::{IntoResponse, Response};
+use axum::Json;
+use serde::{Deserialize, Serialize};
+use serde_json::json;
+use sqlx::Row;
+
+use super::api::{json_error, ApiState};
+use super::auth::Tenant;
+use super::error::ApiError;
+use super::store::{now_rfc3339, InputTable, Store};
+use super::uploads::{off_thread, require_owned, uploads};
+use crate::input::assemble::absolute_deck;
+use crate::modal::{deck_response, Integrator, ModalModel, ModalOptions};
+
+/// A stored modal bridge model.
+#[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
+pub struct BridgeModelInfo {
+    /// Its id.
+    pub id: String,
+    /// Its name.
+    pub name: String,
+    /// When it was stored.
+    pub created_at: String,
+    /// The bridge holding its deck node table (its responses are linked to it).
+    pub bridge_id: String,
+    /// Number of modes.
+    pub modes: i64,
+    /// Number of deck nodes.
+    pub nodes: i64,
+    /// Mass of the whole structure [kg], when the model gives it.
+    pub total_mass_kg: Option<f64>,
+    /// Effective mass of all the modes as a share of the total, X, Y, Z (when known).
+    pub effective_mass_share: Option<[f64; 3]>,
+}
+
+/// Query of `POST /v1/bridge-models`.
+#[derive(Debug, Deserialize, utoipa::IntoParams)]
+#[serde(deny_unknown_fields)]
+#[into_params(parameter_in = Query)]
+pub struct NewBridgeModelQuery {
+    /// A name (default: `bridge model`).
+    name: Option<String>,
+}
+
+/// `POST /v1/bridge-models/{id}/responses`.
+#[derive(Debug, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(example = json!({"ground_motion": "6c1f0f9e-1d8c-4a57-9b0a-2f4f7c3c9d11", "integrator": "exact"}))]
+pub struct ResponseRequest {
+    /// The stored ground motion (its deck-axis components) to shake the bridge with.
+    pub ground_motion: String,
+    /// A name for the response (default: the model's name and the record's).
+    #[serde(default)]
+    pub name: Option<String>,
+    /// Use the first this many modes (default: all).
+    #[serde(default)]
+    pub modes: Option<usize>,
+    /// Output time step [s] (default: the record's).
+    #[serde(default)]
+    pub dt_s: Option<f64>,
+    /// Length [s] (default: the record's; the bridge then vibrates freely).
+    #[serde(default)]
+    pub duration_s: Option<f64>,
+    /// `exact` (default) or `newmark_average` (as OpenSees steps).
+    #[serde(default)]
+    #[schema(value_type = String, example = "exact")]
+    pub integrator: Integrator,
+}
+
+/// The most values a computed response may hold (steps x nodes x 3): the size of a large
+/// upload, computed in well under the request deadline.
+const MAX_VALUES: usize = 30_000_000;
+
+impl Store {
+    async fn put_bridge_model(
+        &self,
+        tenant: &str,
+        name: &str,
+        bridge_id: &str,
+        model: &ModalModel,
+    ) -> Result<BridgeModelInfo, sqlx::Error> {
+        let text = serde_json::to_vec(model).map_err(|e| sqlx::Error::Encode(e.into()))?;
+        let packed =
+            zstd::encode_all(text.as_slice(), 3).map_err(|e| sqlx::Error::Encode(e.into()))?;
+        let info = BridgeModelInfo {
+            id: uuid::Uuid::new_v4().to_string(),
+            name: name.to_owned(),
+            created_at: now_rfc3339(),
+            bridge_id: bridge_id.to_owned(),
+            modes: model.modes.len() as i64,
+            nodes: model.nodes.len() as i64,
+            total_mass_kg: model.total_mass_kg,
+            effective_mass_share: model.effective_mass_share(None),
+        };
+        sqlx::query(
+            "INSERT INTO bridge_models (id, tenant, name, created_at, bridge_id, modes, nodes, total_mass_kg, model)
+             VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9)",
+        )
+        .bind(&info.id)
+        .bind(tenant)
+        .bind(name)
+        .bind(&info.created_at)
+        .bind(bridge_id)
+        .bind(info.modes)
+        .bind(info.nodes)
+        .bind(info.total_mass_kg)
+        .bind(packed)
+        .execute(self.pool())
+        .await?;
+        Ok(info)
+    }
+
+    async fn bridge_model(
+        &self,
+        tenant: &str,
+        id: &str,
+    ) -> Result<Option<(BridgeModelInfo, ModalModel)>, sqlx::Error> {
+        let row = sqlx::query("SELECT * FROM bridge_models WHERE tenant = $1 AND id = $2")
+            .bind(tenant)
+            .bind(id)
+            .fetch_optional(self.pool())
+            .await?;
+        let Some(row) = row else { return Ok(None) };
+        let packed: Vec<u8> = row.get("model");
+        let text =
+            zstd::decode_all(packed.as_slice()).map_err(|e| sqlx::Error::Decode(e.into()))?;
+        let model: ModalModel =
+            serde_json::from_slice(&text).map_err(|e| sqlx::Error::Decode(e.into()))?;
+        let info = BridgeModelInfo {
+            id: row.get("id"),
+            name: row.get("name"),
+            created_at: row.get("created_at"),
+            bridge_id: row.get("bridge_id"),
+            modes: row.get("modes"),
+            nodes: row.get("nodes"),
+            total_mass_kg: row.get("total_mass_kg"),
+            effective_mass_share: model.effective_mass_share(None),
+        };
+        Ok(Some((info, model)))
+    }
+}
+
+/// `POST /v1/bridge-models`: the model as a JSON body (or a multipart `model` part), or the
+/// CSV layout as multipart parts `modes`, `shapes` and `nodes` (docs/inputs.md).
+#[utoipa::path(post, path = "/v1/bridge-models", tag = "bridges",
+    params(NewBridgeModelQuery),
+    request_body(content = String, content_type = "multipart/form-data",
+        description = "Parts `modes` (the modes table, CSV), `shapes` (the mode-shape table, CSV) and `nodes` (the deck node table); or one JSON model as the body or a `model` part: `{\"nodes\": [{\"id\", \"chainage_m\"}], \"modes\": [{\"period_s\", \"damping_ratio\", \"participation\": [x, y, z], \"shape\": [[...], [...], [...]]}], \"total_mass_kg\"}`"),
+    responses(
+        (status = 201, description = "Stored with a bridge holding its node table; `Location` names it; `warnings` say whether the modes miss a significant share of the effective mass", body = Object),
+        (status = 400, description = "A table or the model cannot be read, or a value is out of range (the problem names the file, line, mode or node)", body = super::openapi::Problem, content_type = "application/problem+json"),
+        (status = 413, description = "Larger than the upload limit", body = super::openapi::Problem, content_type = "application/problem+json"),
+    ))]
+pub async fn create_bridge_model(
+    State(state): State<ApiState>,
+    Tenant(tenant): Tenant,
+    Query(query): Query<NewBridgeModelQuery>,
+    request: Request,
+) -> Result<Response, ApiError> {
+    let files = uploads(request, "model.json").await?;
+    let name = query.name.unwrap_or_else(|| "bridge model".to_owned());
+    let model = off_thread(move || {
+        let text = |field: &str| -> Result<Option<(String, String)>, String> {
+            files
+                .iter()
+                .find(|u| u.field == field)
+                .map(|u| {
+                    std::str::from_utf8(&u.bytes)
+                        .map(|t| (u.name.clone(), t.to_owned()))
+                        .map_err(|e| format!("{}: not UTF-8 text: {e}", u.name))
+                })
+                .transpose()
+        };
+        if let Some((file, json)) = text("model")?.or(text("file")?) {
+            return crate::input::modal::read_modal_json(&json, &file).map_err(|e| e.to_string());
+        }
+        let (Some(modes), Some(shapes), Some(nodes)) = (text("modes")?, text("shapes")?, text("nodes")?) else {
+            return Err("give the model as JSON (the body, or a `model` part), or the parts `modes`, `shapes` and `nodes` (CSV)".to_owned());
+        };
+        let table = crate::input::bridge::read_node_table(&nodes.1, &nodes.0).map_err(|e| e.to_string())?;
+        crate::input::modal::read_modal_csv(&modes.1, &modes.0, &shapes.1, &shapes.0, table)
+            .map_err(|e| e.to_string())
+    })
+    .await?;
+    let table: String = std::iter::once("node,chainage_m\n".to_owned())
+        .chain(
+            model
+                .nodes
+                .iter()
+                .map(|n| format!("{},{}\n", n.id, n.chainage_m)),
+        )
+        .collect();
+    let bridge = state
+        .shared
+        .store
+        .put_bridge(
+            &tenant,
+            &name,
+            (&format!("{name}.nodes"), &table),
+            &model.nodes,
+        )
+        .await?;
+    let info = state
+        .shared
+        .store
+        .put_bridge_model(&tenant, &name, &bridge.id, &model)
+        .await?;
+    let warnings = model.warnings(None, [true; 3]);
+    let location = format!("/v1/bridge-models/{}", info.id);
+    Ok((
+        StatusCode::CREATED,
+        [(header::LOCATION, location)],
+        Json(json!({"bridge_model": info, "warnings": warnings})),
+    )
+        .into_response())
+}
+
+/// `GET /v1/bridge-models/{id}`.
+#[utoipa::path(get, path = "/v1/bridge-models/{id}", tag = "bridges",
+    params(("id" = String, Path, description = "The bridge model's id")),
+    responses(
+        (status = 200, description = "The model's listing and the periods and damping ratios of its modes", body = Object),
+        (status = 404, description = "No such bridge model", body = super::openapi::Problem, content_type = "application/problem+json"),
+    ))]
+pub async fn get_bridge_model(
+    State(state): State<ApiState>,
+    Tenant(tenant): Tenant,
+    Path(id): Path<String>,
+) -> Result<Json<serde_json::Value>, ApiError> {
+    let (info, model) = state
+        .shared
+        .store
+        .bridge_model(&tenant, &id)
+        .await?
+        .ok_or_else(|| ApiError::NotFound(format!("no bridge model {id}")))?;
+    let modes: Vec<_> = model
+        .modes
+        .iter()
+        .map(|m| json!({"period_s": m.period_s, "damping_ratio": m.damping_ratio}))
+        .collect();
+    Ok(Json(json!({"bridge_model": info, "modes": modes})))
+}
+
+/// `POST /v1/bridge-models/{id}/responses`: the deck's response to a stored ground motion.
+#[utoipa::path(post, path = "/v1/bridge-models/{id}/responses", tag = "bridges",
+    params(("id" = String, Path, description = "The bridge model's id")),
+    request_body = ResponseRequest,
+    responses(
+        (status = 201, description = "Computed (modal superposition, well under a second for 400 modes at 91 nodes) and stored as a bridge response of the model's bridge under that ground motion, as an upload would be; `Location` names it; `notes` give the modes used, their effective mass and warnings", body = Object),
+        (status = 400, description = "No such ground motion, or an option out of range (named)", body = super::openapi::Problem, content_type = "application/problem+json"),
+        (status = 404, description = "No such bridge model", body = super::openapi::Problem, content_type = "application/problem+json"),
+    ))]
+pub async fn compute_response(
+    State(state): State<ApiState>,
+    Tenant(tenant): Tenant,
+    Path(id): Path<String>,
+    body: Result<Json<ResponseRequest>, axum::extract::rejection::JsonRejection>,
+) -> Result<Response, ApiError> {
+    let Json(request) = body.map_err(json_error)?;
+    let (info, model) = state
+        .shared
+        .store
+        .bridge_model(&tenant, &id)
+        .await?
+        .ok_or_else(|| ApiError::NotFound(format!("no bridge model {id}")))?;
+    require_owned(
+        &state,
+        InputTable::GroundMotions,
+        &request.ground_motion,
+        &tenant,
+    )
+    .await
+    .map_err(|e| match e {
+        ApiError::NotFound(_) => ApiError::BadRequest(format!(
+            "ground_motion: no ground motion {}",
+            request.ground_motion
+        )),
+        other => other,
+    })?;
+    let ground = state
+        .shared
+        .store
+        .ground_motion_series(&request.ground_motion)
+        .await?
+        .ok_or_else(|| {
+            ApiError::BadRequest(format!(
+                "ground_motion: no ground motion {}",
+                request.ground_motion
+            ))
+        })?;
+    let options = ModalOptions {
+        dt_s: request.dt_s,
+        duration_s: request.duration_s,
+        modes: request.modes,
+        integrator: request.integrator,
+    };
+    let dt = options.dt_s.unwrap_or(ground.dt_s());
+    let duration = options.duration_s.unwrap_or(ground.duration_s());
+    let values = (duration / dt).max(0.0) * model.nodes.len() as f64 * 3.0;
+    if !values.is_finite() || values > MAX_VALUES as f64 {
+        return Err(ApiError::BadRequest(format!(
+            "duration_s / dt_s x {} nodes x 3 directions is more than {MAX_VALUES} values: shorten the response or coarsen dt_s",
+            model.nodes.len()
+        )));
+    }
+    let name = request
+        .name
+        .unwrap_or_else(|| format!("{} (modal)", info.name));
+    let file = format!("{}.modal", info.name);
+    let (deck, source) = off_thread(move || {
+        let components = [ground.component(0), ground.component(1), ground.component(2)];
+        let recording = deck_response(&model, ground.dt_s(), components, &options).map_err(|e| e.to_string())?;
+        let (deck, mut notes) = absolute_deck(&recording, &ground, &file).map_err(|e| e.to_string())?;
+        deck.deck_response(&file).map_err(|e| e.to_string())?;
+        let mut all = recording.notes.clone();
+        all.append(&mut notes);
+        let nodes: Vec<_> = recording.nodes.iter().map(|n| json!({"id": n.id, "chainage_m": n.chainage_m})).collect();
+        let source = json!({"bridge_model": id, "nodes": nodes, "chainage_m": deck.chainage_m, "notes": all,
+                            "options": {"modes": options.modes, "dt_s": recording.dt_s, "integrator": options.integrator}});
+        Ok::<_, String>((deck, source))
+    })
+    .await?;
+    let response = state
+        .shared
+        .store
+        .put_bridge_response(
+            &tenant,
+            &name,
+            (&request.ground_motion, Some(&info.bridge_id)),
+            &deck,
+            &source,
+        )
+        .await?;
+    let location = format!("/v1/bridge-responses/{}", response.id);
+    Ok((
+        StatusCode::CREATED,
+        [(header::LOCATION, location)],
+        Json(json!({"bridge_response": response, "notes": source["notes"]})),
+    )
+        .into_response())
+}
