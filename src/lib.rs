@@ -16,3 +16,4 @@ mod rng;
 pub mod service;
 pub mod sim;
 pub mod study;
+pub mod synth;

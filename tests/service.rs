@@ -1479,6 +1479,57 @@ fn bridge_models_give_deck_responses_without_an_fe_program(backend: Backend) {
     );
     assert_eq!(done["runs_done"], 1);
 
+    // A synthetic record made by the service, shaking the same model: no file at all.
+    let r = c
+        .post(s.url("/v1/ground-motions/synthetic"))
+        .json(&json!({"name": "firm ground", "spec": {
+            "filter": {"kind": "kanai_tajimi", "f_g_hz": 2.5, "zeta_g": 0.6},
+            "pga_m_s2": [2.0, 3.0, 1.5], "duration_s": 12, "seed": 42}}))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 201, "{}", r.text().unwrap());
+    let synthetic: Value = r.json().unwrap();
+    let pga = synthetic["measures"]["pga_m_s2"].as_f64().unwrap();
+    assert!((pga - 3.0).abs() < 0.35, "{synthetic}"); // the vector PGA of X and Y
+    let sgm = synthetic["ground_motion"]["id"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    let r = c
+        .post(s.url(&format!("/v1/bridge-models/{id}/responses")))
+        .json(&json!({"ground_motion": sgm}))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 201);
+    let sbr = r.json::<Value>().unwrap()["bridge_response"]["id"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    let (code, job) = submit(
+        &c,
+        &s,
+        &json!({"field": {"ground_motion": sgm, "bridge_response": sbr},
+                "vehicles": [{"vehicle": "bus", "speed_m_s": 15.0}]}),
+    );
+    assert_eq!(code, 202, "{job}");
+    wait_for(
+        &c,
+        &s,
+        job["id"].as_str().unwrap(),
+        "succeeded",
+        Duration::from_secs(60),
+    );
+    let r = c
+        .post(s.url("/v1/ground-motions/synthetic"))
+        .json(
+            &json!({"spec": {"filter": {"kind": "kanai_tajimi", "f_g_hz": -1, "zeta_g": 0.6},
+                               "pga_m_s2": [2.0, 3.0, 1.5]}}),
+        )
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 400);
+    assert!(r.text().unwrap().contains("spec.filter.f_g_hz"));
+
     // The CSV layout, as multipart parts.
     let modes = "mode,period_s,damping_ratio,gamma_x,gamma_y,gamma_z\n1,0.8,0.02,0,600,0\n";
     let shapes: String = std::iter::once("mode,node_id,phi_x,phi_y,phi_z\n".to_owned())

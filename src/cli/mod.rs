@@ -200,6 +200,18 @@ enum Command {
     /// Run the HTTP service on an embedded SQLite database in --data-dir, or on the
     /// PostgreSQL database of --database-url.
     Serve(ServeArgs),
+    /// Make a synthetic three-component ground motion (Kanai–Tajimi or Clough–Penzien
+    /// filtered noise, an envelope, target PGA, optional spectrum matching) from a JSON
+    /// spec (docs/inputs.md) and write it as a JSON record (`x`, `y`, `z` on the deck axes)
+    /// that `motion`, `simulate`, `deck-response` and the service read.
+    Synth {
+        /// The spec: {"filter": {"kind": "kanai_tajimi", "f_g_hz": 2.5, "zeta_g": 0.6},
+        /// "pga_m_s2": [3, 3, 2], "seed": 1, ...}.
+        spec: PathBuf,
+        /// Where to write the record; `-` for stdout.
+        #[arg(long, default_value = "-")]
+        out: PathBuf,
+    },
     /// Compute a bridge deck's absolute accelerations under a ground motion from the
     /// bridge's modes (modal superposition) and write them as a deck-response JSON file,
     /// which `simulate --bridge` and the service's uploads read like FE output.
@@ -609,6 +621,33 @@ fn run(cli: Cli) -> Result<(), String> {
                 periods,
                 damping,
             )?)
+        }
+        Command::Synth { spec, out } => {
+            let text = load::read_file(&spec).and_then(|b| {
+                String::from_utf8(b).map_err(|e| format!("{}: {e}", spec.display()))
+            })?;
+            let parsed: crate::synth::SyntheticSpec = serde_json::from_str(&text).map_err(|e| {
+                format!(
+                    "{}, line {}: column {}: {e}",
+                    spec.display(),
+                    e.line(),
+                    e.column()
+                )
+            })?;
+            let motion = crate::synth::synthesize(&parsed).map_err(|e| e.to_string())?;
+            for note in &motion.notes {
+                eprintln!("note: {note}");
+            }
+            let [x, y, z] = &motion.accel_m_s2;
+            let text =
+                serde_json::json!({"dt_s": motion.dt_s, "units": "m/s2", "x": x, "y": y, "z": z})
+                    .to_string();
+            if out.as_os_str() == "-" {
+                println!("{text}");
+                Ok(())
+            } else {
+                std::fs::write(&out, text).map_err(|e| format!("{}: {e}", out.display()))
+            }
         }
         Command::DeckResponse {
             ground,

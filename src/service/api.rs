@@ -120,6 +120,7 @@ fn json_routes() -> OpenApiRouter<ApiState> {
         .routes(routes!(bridges::create_bridge, bridges::list_bridges))
         .routes(routes!(bridges::get_bridge))
         .routes(routes!(bridge_models::get_bridge_model))
+        .routes(routes!(uploads::create_synthetic_ground_motion))
         .routes(routes!(bridge_models::compute_response))
         .routes(routes!(vehicles::list_vehicles, vehicles::create_vehicle))
         .routes(routes!(vehicles::get_vehicle, vehicles::delete_vehicle))

@@ -194,26 +194,7 @@ pub async fn upload_ground_motion(
             None => AxisMap::default_for(&components, &label).map_err(|e| e.to_string())?,
         };
         let (motion, mapping) = map.apply(&components, &label).map_err(|e| e.to_string())?;
-        // The measures of the motion on the deck axes: what vehicles feel off the deck.
-        let axes_record = Record {
-            metadata: RecordMetadata::default(),
-            components: ["X", "Y", "Z"]
-                .iter()
-                .enumerate()
-                .map(|(axis, name)| Component {
-                    name: (*name).to_owned(),
-                    azimuth_deg: None,
-                    vertical: axis == 2,
-                    dt_s: motion.dt_s(),
-                    accel_m_s2: motion.component(axis).to_vec(),
-                })
-                .collect(),
-        };
-        let measures = match measure(&[("deck axes".to_owned(), axes_record)], &[], None, 0.05) {
-            Ok(r) => json!({"pga_m_s2": r.pga_m_s2, "jma_intensity": r.jma_intensity, "jma_class": r.jma_class,
-                            "axes": r.measures}),
-            Err(e) => json!({"error": e}),
-        };
+        let measures = deck_axes_measures(&motion);
         let files: Vec<_> = records
             .iter()
             .map(|(name, r)| json!({"file": name, "metadata": r.metadata,
@@ -224,6 +205,86 @@ pub async fn upload_ground_motion(
     })
     .await?;
     let (motion, source, measures) = parsed;
+    let info = state
+        .shared
+        .store
+        .put_ground_motion(&tenant, &name, &motion, &source, &measures)
+        .await?;
+    let location = format!("/v1/ground-motions/{}", info.id);
+    Ok((
+        StatusCode::CREATED,
+        [(header::LOCATION, location)],
+        Json(json!({"ground_motion": info, "source": source, "measures": measures})),
+    )
+        .into_response())
+}
+
+/// The measures of a motion on the deck axes: what vehicles feel off the deck.
+fn deck_axes_measures(motion: &crate::sim::GroundMotion) -> serde_json::Value {
+    let axes_record = Record {
+        metadata: RecordMetadata::default(),
+        components: ["X", "Y", "Z"]
+            .iter()
+            .enumerate()
+            .map(|(axis, name)| Component {
+                name: (*name).to_owned(),
+                azimuth_deg: None,
+                vertical: axis == 2,
+                dt_s: motion.dt_s(),
+                accel_m_s2: motion.component(axis).to_vec(),
+            })
+            .collect(),
+    };
+    match measure(&[("deck axes".to_owned(), axes_record)], &[], None, 0.05) {
+        Ok(r) => {
+            json!({"pga_m_s2": r.pga_m_s2, "jma_intensity": r.jma_intensity, "jma_class": r.jma_class,
+                        "axes": r.measures})
+        }
+        Err(e) => json!({"error": e}),
+    }
+}
+
+/// `POST /v1/ground-motions/synthetic`.
+#[derive(Debug, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(example = json!({"name": "firm ground, 0.3 g", "spec": {"filter": {"kind": "kanai_tajimi", "f_g_hz": 2.5, "zeta_g": 0.6}, "pga_m_s2": [2.9, 2.9, 1.9], "seed": 1}}))]
+pub struct SyntheticRequest {
+    /// A name (default: `synthetic`).
+    #[serde(default)]
+    pub name: Option<String>,
+    /// The motion: `filter` (`kanai_tajimi` with `f_g_hz`, `zeta_g`, or `clough_penzien`
+    /// adding `f_f_hz`, `zeta_f`), `envelope` (`saragoni_hart` with `epsilon`, `eta`;
+    /// `trapezoidal` with `rise_end_s`, `decay_start_s`), `pga_m_s2` [X, Y, Z], `seed`,
+    /// `dt_s`, `duration_s`, `match_spectrum` (`periods_s`, `sa_m_s2`); docs/inputs.md.
+    #[schema(value_type = Object)]
+    pub spec: crate::synth::SyntheticSpec,
+}
+
+/// `POST /v1/ground-motions/synthetic`: a synthetic record, stored like an uploaded one.
+#[utoipa::path(post, path = "/v1/ground-motions/synthetic", tag = "ground-motions",
+    request_body = SyntheticRequest,
+    responses(
+        (status = 201, description = "Generated (deterministic for its seed) and stored on the deck axes with its intensity measures; `Location` names it", body = Object),
+        (status = 400, description = "A field of the spec is out of range (named)", body = super::openapi::Problem, content_type = "application/problem+json"),
+    ))]
+pub async fn create_synthetic_ground_motion(
+    State(state): State<ApiState>,
+    Tenant(tenant): Tenant,
+    body: Result<Json<SyntheticRequest>, axum::extract::rejection::JsonRejection>,
+) -> Result<Response, ApiError> {
+    let Json(request) = body.map_err(super::api::json_error)?;
+    let name = request.name.unwrap_or_else(|| "synthetic".to_owned());
+    let spec = request.spec;
+    let (motion, source, measures) = off_thread(move || {
+        let made = crate::synth::synthesize(&spec).map_err(|e| format!("spec.{e}"))?;
+        let [x, y, z] = made.accel_m_s2;
+        let motion =
+            crate::sim::GroundMotion::new(made.dt_s, x, y, z).map_err(|e| e.to_string())?;
+        let measures = deck_axes_measures(&motion);
+        let source = json!({"synthetic": spec, "notes": made.notes});
+        Ok::<_, String>((motion, source, measures))
+    })
+    .await?;
     let info = state
         .shared
         .store
