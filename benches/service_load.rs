@@ -13,50 +13,25 @@
 //! results in BENCHMARKS.md. `QD_BENCH_CLIENTS=N` changes the number of status-reading
 //! clients; `QD_BENCH_IDLE=1` reads with idle workers instead.
 
-use std::io::{BufRead, BufReader};
-use std::process::{Child, Command, Stdio};
+#[path = "../tests/common/mod.rs"]
+mod common;
+
 use std::time::{Duration, Instant};
+
+use common::{Backend, Db, Server};
 
 use reqwest::blocking::Client;
 use serde_json::{json, Value};
 
-struct Server {
-    child: Child,
-    base: String,
-}
-
-impl Server {
-    fn start(args: &[String]) -> Server {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_quakedrive"))
-            .args([
-                "serve",
-                "--listen",
-                "127.0.0.1:0",
-                "--allow-anonymous",
-                "--workers",
-                "2",
-            ])
-            .args(["--queue-depth", "1000000", "--max-requests", "4096"])
-            .args(args)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::null())
-            .spawn()
-            .expect("the binary starts");
-        let mut line = String::new();
-        BufReader::new(child.stdout.take().unwrap())
-            .read_line(&mut line)
-            .unwrap();
-        let base = line.trim().trim_start_matches("listening on ").to_owned();
-        Server { child, base }
-    }
-}
-
-impl Drop for Server {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
+/// The service's flags for a load test: both workers, limits out of the way.
+const SERVE: &[&str] = &[
+    "--workers",
+    "2",
+    "--queue-depth",
+    "1000000",
+    "--max-requests",
+    "4096",
+];
 
 /// `threads` clients calling `request` for `length`; requests/s and latency percentiles.
 fn load(
@@ -126,8 +101,8 @@ fn opensees_files(nodes: usize, steps: usize, dt: f64) -> (String, [String; 3]) 
     (table, [file(0), file(1), file(2)])
 }
 
-fn run_on(label: &str, extra: &[String]) {
-    let s = Server::start(extra);
+fn run_on(label: &str, db: &Db) {
+    let s = Server::start(db, SERVE);
     let c = Client::builder()
         .timeout(Duration::from_secs(120))
         .build()
@@ -190,7 +165,7 @@ fn run_on(label: &str, extra: &[String]) {
     }
     // A fresh process: the field cache is cold, the submission reads the stored arrays.
     drop(s);
-    let s = Server::start(extra);
+    let s = Server::start(db, SERVE);
     let url = |p: &str| format!("{}{p}", s.base);
     let t = Instant::now();
     let r = c
@@ -268,35 +243,10 @@ fn run_on(label: &str, extra: &[String]) {
 
 fn main() {
     // `cargo bench` passes `--bench`; nothing to parse.
-    let dir = tempfile::tempdir().unwrap();
-    run_on(
-        "sqlite",
-        &["--data-dir".into(), dir.path().display().to_string()],
-    );
-    let admin = std::env::var("QUAKEDRIVE_TEST_POSTGRES")
-        .unwrap_or_else(|_| "postgres://postgres@127.0.0.1:5432/postgres".to_owned());
-    let name = format!("quakedrive_bench_{}", std::process::id());
-    let runtime = tokio::runtime::Builder::new_current_thread()
-        .enable_all()
-        .build()
-        .unwrap();
-    let admin_do = |sql: String| {
-        runtime.block_on(async {
-            use sqlx::Connection;
-            let mut conn = sqlx::PgConnection::connect(&admin).await?;
-            sqlx::Executor::execute(&mut conn, sql.as_str()).await?;
-            conn.close().await
-        })
-    };
-    match admin_do(format!("CREATE DATABASE {name}")) {
-        Ok(()) => {
-            let (base, _) = admin.rsplit_once('/').unwrap();
-            run_on(
-                "postgres",
-                &["--database-url".into(), format!("{base}/{name}")],
-            );
-            let _ = admin_do(format!("DROP DATABASE {name} WITH (FORCE)"));
+    for (label, backend) in [("sqlite", Backend::Sqlite), ("postgres", Backend::Postgres)] {
+        // Without a PostgreSQL server, Db::new says so and the run is skipped.
+        if let Some(db) = Db::new(backend) {
+            run_on(label, &db);
         }
-        Err(e) => println!("postgres: skipped, no server at {admin} ({e})"),
     }
 }

@@ -5,7 +5,7 @@
 pub mod load;
 pub mod study;
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
@@ -375,6 +375,16 @@ fn parse_units(text: &str) -> Result<AccelUnits, String> {
         .ok_or_else(|| format!("`{text}`: units must be g, gal (cm/s^2) or m/s2"))
 }
 
+/// Writes `text` to `out`, or to stdout for `-`.
+fn write_out(out: &Path, text: &str) -> Result<(), String> {
+    if out.as_os_str() == "-" {
+        println!("{text}");
+        Ok(())
+    } else {
+        std::fs::write(out, text).map_err(|e| format!("{}: {e}", out.display()))
+    }
+}
+
 fn parse_integrator(text: &str) -> Result<crate::modal::Integrator, String> {
     match text {
         "exact" => Ok(crate::modal::Integrator::Exact),
@@ -642,12 +652,7 @@ fn run(cli: Cli) -> Result<(), String> {
             let text =
                 serde_json::json!({"dt_s": motion.dt_s, "units": "m/s2", "x": x, "y": y, "z": z})
                     .to_string();
-            if out.as_os_str() == "-" {
-                println!("{text}");
-                Ok(())
-            } else {
-                std::fs::write(&out, text).map_err(|e| format!("{}: {e}", out.display()))
-            }
+            write_out(&out, &text)
         }
         Command::DeckResponse {
             ground,
@@ -686,12 +691,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 eprintln!("note: {note}");
             }
             let text = crate::input::bridge::write_json(&response);
-            if out.as_os_str() == "-" {
-                println!("{text}");
-                Ok(())
-            } else {
-                std::fs::write(&out, text).map_err(|e| format!("{}: {e}", out.display()))
-            }
+            write_out(&out, &text)
         }
         Command::Simulate {
             ground,

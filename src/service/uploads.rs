@@ -205,10 +205,22 @@ pub async fn upload_ground_motion(
     })
     .await?;
     let (motion, source, measures) = parsed;
+    store_ground_motion(&state, &tenant, &name, &motion, source, measures).await
+}
+
+/// Stores a ground motion on the deck axes with its source and measures: 201, `Location`.
+async fn store_ground_motion(
+    state: &ApiState,
+    tenant: &str,
+    name: &str,
+    motion: &crate::sim::GroundMotion,
+    source: serde_json::Value,
+    measures: serde_json::Value,
+) -> Result<Response, ApiError> {
     let info = state
         .shared
         .store
-        .put_ground_motion(&tenant, &name, &motion, &source, &measures)
+        .put_ground_motion(tenant, name, motion, &source, &measures)
         .await?;
     let location = format!("/v1/ground-motions/{}", info.id);
     Ok((
@@ -285,18 +297,7 @@ pub async fn create_synthetic_ground_motion(
         Ok::<_, String>((motion, source, measures))
     })
     .await?;
-    let info = state
-        .shared
-        .store
-        .put_ground_motion(&tenant, &name, &motion, &source, &measures)
-        .await?;
-    let location = format!("/v1/ground-motions/{}", info.id);
-    Ok((
-        StatusCode::CREATED,
-        [(header::LOCATION, location)],
-        Json(json!({"ground_motion": info, "source": source, "measures": measures})),
-    )
-        .into_response())
+    store_ground_motion(&state, &tenant, &name, &motion, source, measures).await
 }
 
 /// Query of `GET /v1/ground-motions`.
