@@ -1463,6 +1463,7 @@ fn bridge_models_give_deck_responses_without_an_fe_program(backend: Backend) {
         notes.contains("modal superposition of 2 of 2 modes"),
         "{notes}"
     );
+    assert_eq!(notes.matches("modal superposition").count(), 1, "{notes}");
     let (code, job) = submit(
         &c,
         &s,

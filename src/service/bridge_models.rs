@@ -317,10 +317,9 @@ pub async fn compute_response(
     let (deck, source) = off_thread(move || {
         let components = [ground.component(0), ground.component(1), ground.component(2)];
         let recording = deck_response(&model, ground.dt_s(), components, &options).map_err(|e| e.to_string())?;
-        let (deck, mut notes) = absolute_deck(&recording, &ground, &file).map_err(|e| e.to_string())?;
+        // Its notes begin with the modal computation's.
+        let (deck, all) = absolute_deck(&recording, &ground, &file).map_err(|e| e.to_string())?;
         deck.deck_response(&file).map_err(|e| e.to_string())?;
-        let mut all = recording.notes.clone();
-        all.append(&mut notes);
         let nodes: Vec<_> = recording.nodes.iter().map(|n| json!({"id": n.id, "chainage_m": n.chainage_m})).collect();
         let source = json!({"bridge_model": id, "nodes": nodes, "chainage_m": deck.chainage_m, "notes": all,
                             "options": {"modes": options.modes, "dt_s": recording.dt_s, "integrator": options.integrator}});
