@@ -298,6 +298,18 @@ struct GroundFlags {
     axes: Option<AxisMap>,
 }
 
+impl From<GroundFlags> for GroundArgs {
+    fn from(flags: GroundFlags) -> GroundArgs {
+        GroundArgs {
+            files: flags.ground,
+            format: flags.ground_format,
+            units: flags.ground_units,
+            dt_s: flags.ground_dt,
+            axes: flags.axes,
+        }
+    }
+}
+
 /// The scenario and the solver settings.
 #[derive(Args)]
 struct RunArgs {
@@ -665,13 +677,7 @@ fn run(cli: Cli) -> Result<(), String> {
             integrator,
             out,
         } => {
-            let ground = GroundArgs {
-                files: ground.ground,
-                format: ground.ground_format,
-                units: ground.ground_units,
-                dt_s: ground.ground_dt,
-                axes: ground.axes,
-            };
+            let ground = GroundArgs::from(ground);
             let model = load::read_modal_model(&modes, shapes.as_deref(), nodes.as_deref())?;
             let motion = load::load_ground(&ground)?;
             let options = crate::modal::ModalOptions {
@@ -702,13 +708,7 @@ fn run(cli: Cli) -> Result<(), String> {
             bridge_units,
             run,
         } => {
-            let ground = GroundArgs {
-                files: ground.ground,
-                format: ground.ground_format,
-                units: ground.ground_units,
-                dt_s: ground.ground_dt,
-                axes: ground.axes,
-            };
+            let ground = GroundArgs::from(ground);
             let bridge = (!bridge.is_empty()).then_some(BridgeArgs {
                 files: bridge,
                 options: DeckFileOptions {
