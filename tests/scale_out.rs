@@ -304,7 +304,9 @@ fn a_shard_whose_worker_is_lost_too_often_fails_its_job_naming_the_worker() {
     let Some(db) = Db::new(Backend::Postgres) else {
         return;
     };
-    let api = Server::start(&db, API);
+    // One shard of all 500 runs (seconds of work), so that the worker killed after its
+    // first stored run surely holds it.
+    let api = Server::start(&db, &["--role", "api", "--shard-runs", "500"]);
     let once: Vec<&str> = WORKER
         .iter()
         .copied()
