@@ -1339,7 +1339,8 @@ fn the_readme_tour_works_with_a_key_an_at2_record_and_opensees_output(backend: B
 /// resume with the runs not stored, and every run is stored exactly once.
 fn a_sharded_study_survives_a_crash_with_every_run_once(backend: Backend) {
     let Some(db) = Db::new(backend) else { return };
-    let args = ["--shard-runs", "20", "--lease-s", "2"];
+    // Two long shards: the kill after 60 stored runs surely lands inside one.
+    let args = ["--shard-runs", "250", "--lease-s", "2"];
     let s = Server::start(&db, &args);
     let c = client();
     let body = json!({"fields": ["example"], "sweeps": [{
@@ -1370,8 +1371,8 @@ fn a_sharded_study_survives_a_crash_with_every_run_once(backend: Backend) {
         std::thread::sleep(Duration::from_millis(50));
     };
     assert_eq!(done["runs_done"], 500, "{done}");
-    assert_eq!(done["shards"]["total"], 25);
-    assert_eq!(done["shards"]["done"], 25);
+    assert_eq!(done["shards"]["total"], 2);
+    assert_eq!(done["shards"]["done"], 2);
     assert!(done["attempts"].as_i64().unwrap() >= 2, "{done}");
     let page = get_json(&c, &s, format!("/v1/studies/{id}/runs?limit=5000"));
     let runs: Vec<i64> = page["runs"]
