@@ -4,6 +4,9 @@
 //! shared data): shapes of sines along the deck, periods from 5 s to 0.022 s, Rayleigh-like
 //! damping, a synthetic three-component record.
 //!
+//! Also the built-in viaduct model's eigen-solution (assembly, condensation, two dense
+//! symmetric eigenproblems) at 300 deck nodes, and at the embedded default's 91.
+//!
 //! `cargo bench --bench modal`; results in BENCHMARKS.md.
 
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -42,6 +45,7 @@ fn model(n_modes: usize, n_nodes: usize) -> ModalModel {
         nodes,
         modes,
         total_mass_kg: None,
+        moving_mass_kg: None,
     }
 }
 
@@ -81,5 +85,40 @@ fn deck_response_400_modes(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, deck_response_400_modes);
+/// A viaduct of `spans` spans of 69 m on 25 m columns, cut into `per_span` elements each.
+fn viaduct(spans: usize, per_span: usize) -> quakedrive::viaduct::ViaductSpec {
+    let mut spec = quakedrive::example::viaduct::viaduct_spec();
+    let column = spec.supports[1].clone();
+    spec.spans_m = vec![69.0; spans];
+    spec.supports = std::iter::once(quakedrive::viaduct::Support::Roller)
+        .chain(std::iter::repeat(column).take(spans - 1))
+        .chain(std::iter::once(quakedrive::viaduct::Support::Roller))
+        .collect();
+    spec.node_spacing_m = 69.0 / per_span as f64;
+    spec
+}
+
+fn viaduct_eigen(c: &mut Criterion) {
+    let mut group = c.benchmark_group("viaduct_eigen");
+    group.sample_size(10);
+    for (name, spec) in [
+        ("300_nodes", viaduct(13, 23)),
+        (
+            "example_91_nodes",
+            quakedrive::example::viaduct::viaduct_spec(),
+        ),
+    ] {
+        let built = quakedrive::viaduct::build(&spec).unwrap();
+        eprintln!(
+            "{name}: {} deck nodes, {} DOF, {} modes kept",
+            built.report.nodes, built.report.dofs, built.report.modes
+        );
+        group.bench_function(name, |b| {
+            b.iter(|| quakedrive::viaduct::build(&spec).unwrap().report.modes)
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, deck_response_400_modes, viaduct_eigen);
 criterion_main!(benches);

@@ -17,3 +17,4 @@ pub mod service;
 pub mod sim;
 pub mod study;
 pub mod synth;
+pub mod viaduct;

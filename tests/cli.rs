@@ -412,3 +412,73 @@ fn a_study_writes_its_plots() {
     }
     assert!(!plots.join("pga.svg").exists());
 }
+
+/// The embedded default rebuilt from files with the command line: the viaduct from its
+/// spec (`viaduct example`), the record from its synthetic spec, the deck response by
+/// modal superposition, then a car on it: the same summary, to the bit, as a study on the
+/// field `"viaduct"`. A broken spec names its field.
+#[test]
+fn the_default_viaduct_rebuilt_from_files_gives_the_studys_answer() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = |f: &str| dir.path().join(f).display().to_string();
+    let spec = serde_json::json!({"dt_s": 0.01, "duration_s": 30.0,
+        "filter": {"kind": "kanai_tajimi", "f_g_hz": 2.5, "zeta_g": 0.6},
+        "envelope": {"kind": "saragoni_hart", "epsilon": 0.2, "eta": 0.05},
+        "pga_m_s2": [3.0, 3.0, 2.0], "seed": 1330});
+    std::fs::write(p("record_spec.json"), spec.to_string()).unwrap();
+    let out = quakedrive(&["synth", &p("record_spec.json"), "--out", &p("record.json")]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let out = quakedrive(&[
+        "viaduct",
+        "example",
+        "--out",
+        &p("model.json"),
+        "--nodes-out",
+        &p("nodes.csv"),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(stderr(&out).contains("\"nodes\":91"), "{}", stderr(&out));
+    let (record, model, nodes, deck) = (
+        p("record.json"),
+        p("model.json"),
+        p("nodes.csv"),
+        p("deck.json"),
+    );
+    let ground = ["--ground", &record, "--axes", "X=#1,Y=#2,Z=#3"];
+    let mut args = vec!["deck-response"];
+    args.extend(ground);
+    args.extend(["--modes", &model, "--out", &deck]);
+    let out = quakedrive(&args);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let mut args = vec!["simulate"];
+    args.extend(ground);
+    args.extend([
+        "--bridge",
+        &nodes,
+        &deck,
+        "--vehicle",
+        "car",
+        "--speed",
+        "20",
+    ]);
+    let from_files = json(&quakedrive(&args));
+    let study = serde_json::json!({"fields": ["viaduct"],
+        "runs": [{"vehicle": "car", "speed_m_s": 20.0, "chainage_m": 0.0}]});
+    std::fs::write(p("study.json"), study.to_string()).unwrap();
+    let answer = json(&quakedrive(&["study", &p("study.json")]));
+    assert_eq!(
+        answer["runs"][0]["measures"]["max_lateral_displacement_m"],
+        from_files["max_lateral_displacement_window"]["value"],
+        "{}",
+        answer["runs"][0]
+    );
+
+    std::fs::write(p("bad.json"), r#"{"spans_m": [50, 50], "section": {"e_pa": 3e10, "g_pa": 1e10, "a_m2": 5, "i_y_m4": 3, "i_z_m4": 20, "j_m4": 4}, "mass_kg_m": 1e4, "supports": [{"type": "pinned"}, {"type": "roller"}]}"#).unwrap();
+    let out = quakedrive(&["viaduct", &p("bad.json")]);
+    assert!(!out.status.success());
+    assert!(
+        stderr(&out).contains("supports: 2 supports for 2 spans"),
+        "{}",
+        stderr(&out)
+    );
+}

@@ -330,8 +330,12 @@ fn uploaded_inputs_run_like_the_same_files_on_the_command_line(backend: Backend)
     );
     let series: Value = get_json(&c, &s, format!("/v1/ground-motions/{gm_id}/series"));
     assert_eq!(series["y_m_s2"].as_array().unwrap().len(), 601);
+    // The embedded default's record first (stored on first start), then the upload.
     let list: Value = get_json(&c, &s, "/v1/ground-motions?limit=10");
-    assert_eq!(list["items"].as_array().unwrap().len(), 1);
+    let items = list["items"].as_array().unwrap();
+    assert_eq!(items.len(), 2, "{list}");
+    assert_eq!(items[0]["id"], "example-viaduct-record");
+    assert_eq!(items[1]["id"].as_str(), Some(gm_id.as_str()));
 
     let form = reqwest::blocking::multipart::Form::new()
         .file("nodes", files.path().join("nodes.csv"))
@@ -1001,7 +1005,8 @@ fn bridges_hold_node_tables_that_deck_responses_reuse(backend: Backend) {
     assert_eq!(bridge["deck_nodes"][2]["chainage_m"], 50.0);
     let got = get_json(&c, &s, &location);
     assert_eq!(got["deck_nodes"], bridge["deck_nodes"]);
-    assert_eq!(get_json(&c, &s, "/v1/bridges").as_array().unwrap().len(), 1);
+    // Beside the embedded default's.
+    assert_eq!(get_json(&c, &s, "/v1/bridges").as_array().unwrap().len(), 2);
     // A broken table: the problem names the line.
     let r = c
         .post(s.url("/v1/bridges"))
@@ -1926,6 +1931,146 @@ fn studies_scale_to_target_pgas_fit_fragility_and_cancel(backend: Backend) {
     assert_eq!(page["runs"].as_array().unwrap().len() as i64, done);
 }
 
+/// The embedded default: a fresh database gets, on first start, the viaduct the service
+/// builds itself, its synthetic record and its deck response; a job on the field
+/// `"viaduct"` gives the risk summary the library computes on the same default; a
+/// restart stores nothing twice; any tenant runs on it by name. A viaduct spec posted as
+/// a bridge model is built, reported and shaken by a stored record; bad specs are named.
+fn the_embedded_default_viaduct_runs_out_of_the_box(backend: Backend) {
+    let Some(db) = Db::new(backend) else { return };
+    let s = Server::start(&db, &[]);
+    let c = client();
+    let gm = get_json(&c, &s, "/v1/ground-motions/example-viaduct-record");
+    let pga = gm["measures"]["pga_m_s2"].as_f64().unwrap();
+    assert!((pga - 3.0).abs() < 1e-9, "{gm}");
+    let bridge = get_json(&c, &s, "/v1/bridges/example-viaduct");
+    assert_eq!(bridge["bridge"]["nodes"], 91);
+    assert!((bridge["bridge"]["length_m"].as_f64().unwrap() - 1330.0).abs() < 1e-9);
+    let model = get_json(&c, &s, "/v1/bridge-models/example-viaduct-modes");
+    let shares = model["bridge_model"]["effective_mass_share"]
+        .as_array()
+        .unwrap();
+    assert!(shares.iter().all(|v| v.as_f64().unwrap() > 0.9), "{model}");
+    let response = get_json(&c, &s, "/v1/bridge-responses/example-viaduct-response");
+    assert_eq!(response["bridge_response"]["bridge_id"], "example-viaduct");
+
+    let body = json!({"field": "viaduct", "vehicles": [{"vehicle": "car", "speed_m_s": 20.0}]});
+    let (code, job) = submit(&c, &s, &body);
+    assert_eq!(code, 202, "{job}");
+    let id = job["id"].as_str().unwrap().to_owned();
+    wait_for(&c, &s, &id, "succeeded", Duration::from_secs(30));
+    let result = get_json(&c, &s, format!("/v1/simulations/{id}/result"));
+    let served = result["runs"][0]["max_lateral_displacement_window"]["value"]
+        .as_f64()
+        .unwrap();
+    let field = quakedrive::example::viaduct::viaduct_field().unwrap();
+    let scenario = Scenario::new(
+        VehicleParams::preset(Preset::Car),
+        Origin::ChainageM(0.0),
+        20.0,
+    );
+    let direct = simulate(&field, &scenario, &SolverOptions::default(), None).unwrap();
+    // Stored and read back losslessly: the same number as the library's.
+    assert_eq!(
+        served, direct.summary.max_lateral_displacement_window.value,
+        "{result}"
+    );
+
+    // Restarted on the same database: nothing stored twice.
+    s.kill();
+    let s = Server::start(&db, &[]);
+    let list = get_json(&c, &s, "/v1/ground-motions");
+    assert_eq!(list["items"].as_array().unwrap().len(), 1, "{list}");
+    assert_eq!(get_json(&c, &s, "/v1/bridges").as_array().unwrap().len(), 1);
+
+    // A viaduct of three spans on columns, built by the service; its response to the
+    // default's record; a simulation on it.
+    let spec = json!({"viaduct": {
+        "spans_m": [40.0, 60.0, 40.0],
+        "section": {"e_pa": 3.3e10, "g_pa": 1.4e10, "a_m2": 7.5, "i_y_m4": 6.0, "i_z_m4": 60.0, "j_m4": 12.0},
+        "mass_kg_m": 20000.0,
+        "node_spacing_m": 5.0,
+        "supports": [{"type": "roller"},
+                     {"type": "column", "height_m": 20.0, "e_pa": 3.0e10, "g_pa": 1.25e10, "a_m2": 9.0,
+                      "i_x_m4": 6.75, "i_y_m4": 6.75, "j_m4": 11.4, "mass_kg_m": 22500.0},
+                     {"type": "column", "height_m": 20.0, "e_pa": 3.0e10, "g_pa": 1.25e10, "a_m2": 9.0,
+                      "i_x_m4": 6.75, "i_y_m4": 6.75, "j_m4": 11.4, "mass_kg_m": 22500.0},
+                     {"type": "roller"}]}});
+    let r = c
+        .post(s.url("/v1/bridge-models?name=three%20spans"))
+        .json(&spec)
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 201, "{}", r.text().unwrap());
+    let created: Value = r.json().unwrap();
+    assert_eq!(created["viaduct"]["nodes"], 29);
+    assert_eq!(created["bridge_model"]["nodes"], 29);
+    assert!(
+        created["viaduct"]["modes"].as_u64().unwrap() > 20,
+        "{created}"
+    );
+    let model_id = created["bridge_model"]["id"].as_str().unwrap().to_owned();
+    let r = c
+        .post(s.url(&format!("/v1/bridge-models/{model_id}/responses")))
+        .json(&json!({"ground_motion": "example-viaduct-record"}))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 201, "{}", r.text().unwrap());
+    let br = r.json::<Value>().unwrap()["bridge_response"]["id"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    let body = json!({"field": {"ground_motion": "example-viaduct-record", "bridge_response": br},
+                      "vehicles": [{"vehicle": "truck", "speed_m_s": 15.0}]});
+    let (code, job) = submit(&c, &s, &body);
+    assert_eq!(code, 202, "{job}");
+    wait_for(
+        &c,
+        &s,
+        job["id"].as_str().unwrap(),
+        "succeeded",
+        Duration::from_secs(30),
+    );
+
+    // Bad specs: the field, or the line and column, is named.
+    let mut wrong = spec.clone();
+    wrong["viaduct"]["supports"].as_array_mut().unwrap().pop();
+    let r = c
+        .post(s.url("/v1/bridge-models"))
+        .json(&wrong)
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 400);
+    let text = r.text().unwrap();
+    assert!(
+        text.contains("viaduct.supports: 3 supports for 3 spans"),
+        "{text}"
+    );
+    let mut wrong = spec.clone();
+    wrong["viaduct"]["supports"] =
+        json!([{"type": "roller"}, {"type": "roller"}, {"type": "roller"}, {"type": "roller"}]);
+    let r = c
+        .post(s.url("/v1/bridge-models"))
+        .json(&wrong)
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 400);
+    let text = r.text().unwrap();
+    assert!(text.contains("rigid body (X"), "{text}");
+    let r = c
+        .post(s.url("/v1/bridge-models"))
+        .header("content-type", "application/json")
+        .body(r#"{"viaduct": {"spans_m": [40], "sektion": {}}}"#)
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 400);
+    let text = r.text().unwrap();
+    assert!(
+        text.contains("line 1: column") && text.contains("sektion"),
+        "{text}"
+    );
+}
+
 on_both_backends!(
     a_simulation_goes_from_submission_to_result,
     bridge_models_give_deck_responses_without_an_fe_program,
@@ -1949,4 +2094,5 @@ on_both_backends!(
     the_readme_tour_works_with_a_key_an_at2_record_and_opensees_output,
     the_papers_fig6_study_runs_in_one_call_and_adds_up,
     studies_scale_to_target_pgas_fit_fragility_and_cancel,
+    the_embedded_default_viaduct_runs_out_of_the_box,
 );

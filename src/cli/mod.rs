@@ -212,6 +212,22 @@ enum Command {
         #[arg(long, default_value = "-")]
         out: PathBuf,
     },
+    /// Build a continuous girder viaduct with the built-in finite-element model (3D
+    /// beams, supports, eigen-solution) and write its modal model (JSON), which
+    /// `deck-response --modes` and `POST /v1/bridge-models` read.
+    Viaduct {
+        /// The spec (docs/inputs.md): {"spans_m": [...], "section": {"e_pa", "g_pa",
+        /// "a_m2", "i_y_m4", "i_z_m4", "j_m4"}, "mass_kg_m", "supports": [{"type":
+        /// "pinned"}, ...]}; or `example` for the embedded default viaduct.
+        spec: PathBuf,
+        /// Where to write the modal model; `-` for stdout.
+        #[arg(long, default_value = "-")]
+        out: PathBuf,
+        /// Also write the deck node table (CSV: node, chainage_m) here, for `simulate
+        /// --bridge NODES RESPONSE`.
+        #[arg(long, value_name = "FILE")]
+        nodes_out: Option<PathBuf>,
+    },
     /// Compute a bridge deck's absolute accelerations under a ground motion from the
     /// bridge's modes (modal superposition) and write them as a deck-response JSON file,
     /// which `simulate --bridge` and the service's uploads read like FE output.
@@ -664,6 +680,41 @@ fn run(cli: Cli) -> Result<(), String> {
             let text =
                 serde_json::json!({"dt_s": motion.dt_s, "units": "m/s2", "x": x, "y": y, "z": z})
                     .to_string();
+            write_out(&out, &text)
+        }
+        Command::Viaduct {
+            spec,
+            out,
+            nodes_out,
+        } => {
+            let parsed = if spec.as_os_str() == "example" {
+                crate::example::viaduct::viaduct_spec()
+            } else {
+                let text = load::read_file(&spec).and_then(|b| {
+                    String::from_utf8(b).map_err(|e| format!("{}: {e}", spec.display()))
+                })?;
+                serde_json::from_str(&text).map_err(|e| {
+                    format!(
+                        "{}, line {}: column {}: {e}",
+                        spec.display(),
+                        e.line(),
+                        e.column()
+                    )
+                })?
+            };
+            let viaduct = crate::viaduct::build(&parsed).map_err(|e| e.to_string())?;
+            eprintln!(
+                "note: {}",
+                serde_json::to_string(&viaduct.report).unwrap_or_default()
+            );
+            for warning in viaduct.model.warnings(None, [true; 3]) {
+                eprintln!("warning: {warning}");
+            }
+            if let Some(path) = nodes_out {
+                let table = crate::input::bridge::write_node_table(&viaduct.model.nodes);
+                std::fs::write(&path, table).map_err(|e| format!("{}: {e}", path.display()))?;
+            }
+            let text = serde_json::to_string(&viaduct.model).map_err(|e| e.to_string())?;
             write_out(&out, &text)
         }
         Command::DeckResponse {

@@ -59,7 +59,7 @@ impl StudyFile {
 #[derive(Debug, Deserialize)]
 #[serde(untagged)]
 enum FieldFile {
-    /// `"example"`.
+    /// `"example"` or `"viaduct"`.
     Named(String),
     /// Record and deck-response files.
     Files(FieldFiles),
@@ -98,8 +98,13 @@ fn units(text: &Option<String>, what: &str) -> Result<Option<AccelUnits>, String
 fn load(field: &FieldFile, base: &Path, at: &str) -> Result<ExcitationField, String> {
     let files = match field {
         FieldFile::Named(name) if name == "example" => return Ok(example_field()),
+        FieldFile::Named(name) if name == "viaduct" => {
+            return crate::example::viaduct::viaduct_field()
+        }
         FieldFile::Named(name) => {
-            return Err(format!("{at}: `{name}` is not \"example\" or files"))
+            return Err(format!(
+                "{at}: `{name}` is not \"example\", \"viaduct\" or files"
+            ))
         }
         FieldFile::Files(f) => f,
     };

@@ -235,6 +235,7 @@ pub fn read_modal_csv(
         total_mass_kg: best_ratio
             .filter(|b| b.0 > 0.0)
             .map(|(ratio, gamma2)| gamma2 / ratio),
+        moving_mass_kg: None,
     };
     model
         .validate()
@@ -244,7 +245,7 @@ pub fn read_modal_csv(
 
 /// A modal model from JSON: `{"nodes": [{"id", "chainage_m"}], "modes": [{"period_s",
 /// "damping_ratio", "participation": [x, y, z], "shape": [[x...], [y...], [z...]],
-/// "modal_mass_kg"?}], "total_mass_kg"?}`.
+/// "modal_mass_kg"?}], "total_mass_kg"?, "moving_mass_kg"?: [x, y, z]}`.
 ///
 /// # Errors
 ///

@@ -74,6 +74,11 @@ pub struct ModalModel {
     /// Mass of the whole structure [kg], for the share of it the modes hold.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub total_mass_kg: Option<f64>,
+    /// The mass free to move relative to the ground in X, Y, Z [kg]: the total less what
+    /// the supports hold, as FE programs report it beside the participation. When given,
+    /// effective-mass shares are of it rather than of `total_mass_kg`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub moving_mass_kg: Option<[f64; 3]>,
 }
 
 /// Below this share of the effective mass in an excited direction, the response misses
@@ -111,12 +116,17 @@ impl ModalModel {
         if self.modes.is_empty() {
             return Err(invalid("modes", "no modes"));
         }
-        if let Some(m) = self.total_mass_kg {
+        for (field, m) in std::iter::once(("total_mass_kg".to_owned(), self.total_mass_kg)).chain(
+            ["x", "y", "z"].iter().enumerate().map(|(d, axis)| {
+                (
+                    format!("moving_mass_kg.{axis}"),
+                    self.moving_mass_kg.map(|m| m[d]),
+                )
+            }),
+        ) {
+            let Some(m) = m else { continue };
             if !(m.is_finite() && m > 0.0) {
-                return Err(invalid(
-                    "total_mass_kg",
-                    format!("{m}: give a positive mass"),
-                ));
+                return Err(invalid(field, format!("{m}: give a positive mass")));
             }
         }
         for (i, mode) in self.modes.iter().enumerate() {
@@ -183,14 +193,14 @@ impl ModalModel {
     }
 
     /// The effective mass of the first `modes` modes (all when `None`) in X, Y, Z as a
-    /// share of the total mass, when that is known.
+    /// share of the moving mass (or of the total mass), when that is known.
     pub fn effective_mass_share(&self, modes: Option<usize>) -> Option<[f64; 3]> {
-        let total = self.total_mass_kg?;
+        let total = self.moving_mass_kg.or(self.total_mass_kg.map(|m| [m; 3]))?;
         let mut share = [0.0; 3];
         for mode in self.modes.iter().take(modes.unwrap_or(usize::MAX)) {
             let (_, gamma) = Self::normalised(mode);
             for d in 0..3 {
-                share[d] += gamma[d] * gamma[d] / total;
+                share[d] += gamma[d] * gamma[d] / total[d];
             }
         }
         Some(share)

@@ -182,10 +182,15 @@ pub fn deck_response(
     )];
     if let Some(share) = model.effective_mass_share(Some(n_modes)) {
         notes.push(format!(
-            "effective mass of the modes used: X {:.1} %, Y {:.1} %, Z {:.1} % of the total",
+            "effective mass of the modes used: X {:.1} %, Y {:.1} %, Z {:.1} % of the {}",
             100.0 * share[0],
             100.0 * share[1],
-            100.0 * share[2]
+            100.0 * share[2],
+            if model.moving_mass_kg.is_some() {
+                "mass free to move"
+            } else {
+                "total"
+            }
         ));
     }
     notes.extend(model.warnings(Some(n_modes), excited));
@@ -296,6 +301,7 @@ mod tests {
                 nodes,
                 modes,
                 total_mass_kg: Some(total),
+                moving_mass_kg: None,
             },
         )
     }

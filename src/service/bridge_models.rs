@@ -36,7 +36,8 @@ pub struct BridgeModelInfo {
     pub nodes: i64,
     /// Mass of the whole structure [kg], when the model gives it.
     pub total_mass_kg: Option<f64>,
-    /// Effective mass of all the modes as a share of the total, X, Y, Z (when known).
+    /// Effective mass of all the modes as a share of the mass free to move (or of the
+    /// total), X, Y, Z (when known).
     pub effective_mass_share: Option<[f64; 3]>,
 }
 
@@ -86,11 +87,25 @@ impl Store {
         bridge_id: &str,
         model: &ModalModel,
     ) -> Result<BridgeModelInfo, sqlx::Error> {
+        let id = uuid::Uuid::new_v4().to_string();
+        self.insert_bridge_model(id, tenant, name, bridge_id, model)
+            .await
+    }
+
+    /// As `put_bridge_model`, under a given id.
+    pub(super) async fn insert_bridge_model(
+        &self,
+        id: String,
+        tenant: &str,
+        name: &str,
+        bridge_id: &str,
+        model: &ModalModel,
+    ) -> Result<BridgeModelInfo, sqlx::Error> {
         let text = serde_json::to_vec(model).map_err(|e| sqlx::Error::Encode(e.into()))?;
         let packed =
             zstd::encode_all(text.as_slice(), 3).map_err(|e| sqlx::Error::Encode(e.into()))?;
         let info = BridgeModelInfo {
-            id: uuid::Uuid::new_v4().to_string(),
+            id,
             name: name.to_owned(),
             created_at: now_rfc3339(),
             bridge_id: bridge_id.to_owned(),
@@ -152,9 +167,9 @@ impl Store {
 #[utoipa::path(post, path = "/v1/bridge-models", tag = "bridges",
     params(NewBridgeModelQuery),
     request_body(content = String, content_type = "multipart/form-data",
-        description = "Parts `modes` (the modes table, CSV), `shapes` (the mode-shape table, CSV) and `nodes` (the deck node table); or one JSON model as the body or a `model` part: `{\"nodes\": [{\"id\", \"chainage_m\"}], \"modes\": [{\"period_s\", \"damping_ratio\", \"participation\": [x, y, z], \"shape\": [[...], [...], [...]]}], \"total_mass_kg\"}`"),
+        description = "Parts `modes` (the modes table, CSV), `shapes` (the mode-shape table, CSV) and `nodes` (the deck node table); or one JSON model as the body or a `model` part: `{\"nodes\": [{\"id\", \"chainage_m\"}], \"modes\": [{\"period_s\", \"damping_ratio\", \"participation\": [x, y, z], \"shape\": [[...], [...], [...]]}], \"total_mass_kg\"}`; or `{\"viaduct\": SPEC}`: a continuous girder viaduct for the built-in FE model to build (`spans_m`, `section` {`e_pa`, `g_pa`, `a_m2`, `i_y_m4`, `i_z_m4`, `j_m4`}, `mass_kg_m`, `supports` [{`type`: `pinned`|`roller`|`fixed`|`springs`|`column`, ...}], `node_spacing_m`, `damping_ratio`, `max_frequency_hz`, `max_modes`; docs/inputs.md)"),
     responses(
-        (status = 201, description = "Stored with a bridge holding its node table; `Location` names it; `warnings` say whether the modes miss a significant share of the effective mass", body = Object),
+        (status = 201, description = "Stored with a bridge holding its node table; `Location` names it; `warnings` say whether the modes miss a significant share of the effective mass; for a viaduct, `viaduct` reports the eigen-solution (nodes, DOF, modes kept, first frequencies, moving mass and effective-mass share per direction)", body = Object),
         (status = 400, description = "A table or the model cannot be read, or a value is out of range (the problem names the file, line, mode or node)", body = super::openapi::Problem, content_type = "application/problem+json"),
         (status = 413, description = "Larger than the upload limit", body = super::openapi::Problem, content_type = "application/problem+json"),
     ))]
@@ -166,7 +181,7 @@ pub async fn create_bridge_model(
 ) -> Result<Response, ApiError> {
     let files = uploads(request, "model.json").await?;
     let name = query.name.unwrap_or_else(|| "bridge model".to_owned());
-    let model = off_thread(move || {
+    let (model, viaduct) = off_thread(move || {
         let text = |field: &str| -> Result<Option<(String, String)>, String> {
             files
                 .iter()
@@ -179,24 +194,18 @@ pub async fn create_bridge_model(
                 .transpose()
         };
         if let Some((file, json)) = text("model")?.or(text("file")?) {
-            return crate::input::modal::read_modal_json(&json, &file).map_err(|e| e.to_string());
+            return model_from_json(&json, &file);
         }
         let (Some(modes), Some(shapes), Some(nodes)) = (text("modes")?, text("shapes")?, text("nodes")?) else {
             return Err("give the model as JSON (the body, or a `model` part), or the parts `modes`, `shapes` and `nodes` (CSV)".to_owned());
         };
         let table = crate::input::bridge::read_node_table(&nodes.1, &nodes.0).map_err(|e| e.to_string())?;
         crate::input::modal::read_modal_csv(&modes.1, &modes.0, &shapes.1, &shapes.0, table)
+            .map(|model| (model, None))
             .map_err(|e| e.to_string())
     })
     .await?;
-    let table: String = std::iter::once("node,chainage_m\n".to_owned())
-        .chain(
-            model
-                .nodes
-                .iter()
-                .map(|n| format!("{},{}\n", n.id, n.chainage_m)),
-        )
-        .collect();
+    let table = crate::input::bridge::write_node_table(&model.nodes);
     let bridge = state
         .shared
         .store
@@ -217,7 +226,10 @@ pub async fn create_bridge_model(
     Ok((
         StatusCode::CREATED,
         [(header::LOCATION, location)],
-        Json(json!({"bridge_model": info, "warnings": warnings})),
+        Json(match viaduct {
+            Some(report) => json!({"bridge_model": info, "warnings": warnings, "viaduct": report}),
+            None => json!({"bridge_model": info, "warnings": warnings}),
+        }),
     )
         .into_response())
 }
@@ -315,15 +327,14 @@ pub async fn compute_response(
         .unwrap_or_else(|| format!("{} (modal)", info.name));
     let file = format!("{}.modal", info.name);
     let (deck, source) = off_thread(move || {
-        let components = [ground.component(0), ground.component(1), ground.component(2)];
-        let recording = deck_response(&model, ground.dt_s(), components, &options).map_err(|e| e.to_string())?;
-        // Its notes begin with the modal computation's.
-        let (deck, all) = absolute_deck(&recording, &ground, &file).map_err(|e| e.to_string())?;
-        deck.deck_response(&file).map_err(|e| e.to_string())?;
-        let nodes: Vec<_> = recording.nodes.iter().map(|n| json!({"id": n.id, "chainage_m": n.chainage_m})).collect();
-        let source = json!({"bridge_model": id, "nodes": nodes, "chainage_m": deck.chainage_m, "notes": all,
-                            "options": {"modes": options.modes, "dt_s": recording.dt_s, "integrator": options.integrator}});
-        Ok::<_, String>((deck, source))
+        let components = [
+            ground.component(0),
+            ground.component(1),
+            ground.component(2),
+        ];
+        let recording = deck_response(&model, ground.dt_s(), components, &options)
+            .map_err(|e| e.to_string())?;
+        stored_response(&recording, &ground, &id, &file, &options)
     })
     .await?;
     let response = state
@@ -344,4 +355,51 @@ pub async fn compute_response(
         Json(json!({"bridge_response": response, "notes": source["notes"]})),
     )
         .into_response())
+}
+
+/// A modal model from JSON, or `{"viaduct": SPEC}`: a viaduct the built-in FE model
+/// builds (with the report of its eigen-solution).
+fn model_from_json(
+    json: &str,
+    file: &str,
+) -> Result<(ModalModel, Option<crate::viaduct::ViaductReport>), String> {
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct Build {
+        viaduct: crate::viaduct::ViaductSpec,
+    }
+    let is_viaduct =
+        serde_json::from_str::<serde_json::Value>(json).is_ok_and(|v| v.get("viaduct").is_some());
+    if !is_viaduct {
+        return crate::input::modal::read_modal_json(json, file)
+            .map(|model| (model, None))
+            .map_err(|e| e.to_string());
+    }
+    let spec = serde_json::from_str::<Build>(json)
+        .map_err(|e| format!("{file}, line {}: column {}: {e}", e.line(), e.column()))?
+        .viaduct;
+    let built = crate::viaduct::build(&spec).map_err(|e| format!("viaduct.{e}"))?;
+    Ok((built.model, Some(built.report)))
+}
+
+/// A computed deck response as the store keeps an uploaded one, with its source: the
+/// model, nodes, notes (the modal computation's first) and options.
+pub(super) fn stored_response(
+    recording: &crate::input::bridge::DeckRecording,
+    ground: &crate::sim::GroundMotion,
+    bridge_model_id: &str,
+    file: &str,
+    options: &ModalOptions,
+) -> Result<(crate::input::assemble::AbsoluteDeck, serde_json::Value), String> {
+    let (deck, notes) = absolute_deck(recording, ground, file).map_err(|e| e.to_string())?;
+    deck.deck_response(file).map_err(|e| e.to_string())?;
+    let nodes: Vec<_> = recording
+        .nodes
+        .iter()
+        .map(|n| json!({"id": n.id, "chainage_m": n.chainage_m}))
+        .collect();
+    let source = json!({"bridge_model": bridge_model_id, "nodes": nodes, "chainage_m": deck.chainage_m,
+                        "notes": notes,
+                        "options": {"modes": options.modes, "dt_s": recording.dt_s, "integrator": options.integrator}});
+    Ok((deck, source))
 }

@@ -59,8 +59,21 @@ impl Store {
         table: (&str, &str),
         nodes: &[DeckNode],
     ) -> Result<BridgeInfo, sqlx::Error> {
+        let id = uuid::Uuid::new_v4().to_string();
+        self.insert_bridge(id, tenant, name, table, nodes).await
+    }
+
+    /// As [`Store::put_bridge`], under a given id.
+    pub(super) async fn insert_bridge(
+        &self,
+        id: String,
+        tenant: &str,
+        name: &str,
+        table: (&str, &str),
+        nodes: &[DeckNode],
+    ) -> Result<BridgeInfo, sqlx::Error> {
         let info = BridgeInfo {
-            id: uuid::Uuid::new_v4().to_string(),
+            id,
             name: name.to_owned(),
             created_at: now_rfc3339(),
             nodes: nodes.len() as i64,

@@ -63,6 +63,20 @@ impl Store {
         measures: &serde_json::Value,
     ) -> Result<GroundMotionInfo, sqlx::Error> {
         let id = uuid::Uuid::new_v4().to_string();
+        self.insert_ground_motion(id, tenant, name, motion, source, measures)
+            .await
+    }
+
+    /// As [`Store::put_ground_motion`], under a given id.
+    pub(super) async fn insert_ground_motion(
+        &self,
+        id: String,
+        tenant: &str,
+        name: &str,
+        motion: &GroundMotion,
+        source: &serde_json::Value,
+        measures: &serde_json::Value,
+    ) -> Result<GroundMotionInfo, sqlx::Error> {
         let created_at = now_rfc3339();
         let data = encode(&[
             motion.component(0),
@@ -193,8 +207,22 @@ impl Store {
         deck: &AbsoluteDeck,
         source: &serde_json::Value,
     ) -> Result<BridgeResponseInfo, sqlx::Error> {
-        let (ground_motion_id, bridge_id) = links;
         let id = uuid::Uuid::new_v4().to_string();
+        self.insert_bridge_response(id, tenant, name, links, deck, source)
+            .await
+    }
+
+    /// As [`Store::put_bridge_response`], under a given id.
+    pub(super) async fn insert_bridge_response(
+        &self,
+        id: String,
+        tenant: &str,
+        name: &str,
+        links: (&str, Option<&str>),
+        deck: &AbsoluteDeck,
+        source: &serde_json::Value,
+    ) -> Result<BridgeResponseInfo, sqlx::Error> {
+        let (ground_motion_id, bridge_id) = links;
         let created_at = now_rfc3339();
         let mut series: Vec<&[f64]> = deck.accel.iter().map(Vec::as_slice).collect();
         if let Some(rx) = &deck.torsion {

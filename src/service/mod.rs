@@ -15,6 +15,7 @@ pub mod arrays;
 pub mod auth;
 pub mod bridge_models;
 pub mod bridges;
+pub mod embedded;
 pub mod error;
 pub mod inputs;
 pub mod metrics;
@@ -139,6 +140,12 @@ pub async fn run(settings: Settings) -> Result<(), String> {
                 released,
                 "shards left running by the previous process are queued again"
             );
+        }
+    }
+    match embedded::ensure(&store).await {
+        Ok(_) => {}
+        Err(e) => {
+            tracing::warn!(error = %e, "the embedded default viaduct could not be stored; jobs on the field \"viaduct\" will fail")
         }
     }
     if !(settings.lease_s >= 0.5 && settings.lease_s.is_finite()) {

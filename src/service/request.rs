@@ -16,9 +16,12 @@ pub const MAX_RUNS_PER_JOB: usize = 1000;
 pub enum NamedField {
     /// The bundled example: a synthetic earthquake on a 1330 m, 91-node deck.
     Example,
+    /// The embedded default: a 1330 m, 91-node viaduct built by the service's own
+    /// finite-element model, shaken by a synthetic record (stored on first start).
+    Viaduct,
 }
 
-/// The excitation a job runs in: `"example"`, or `{"ground_motion": ID}` for a road, or
+/// The excitation a job runs in: `"example"` or `"viaduct"`, or `{"ground_motion": ID}` for a road, or
 /// `{"ground_motion": ID, "bridge_response": ID}` for a bridge.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(untagged)]

@@ -232,7 +232,7 @@ async fn store_ground_motion(
 }
 
 /// The measures of a motion on the deck axes: what vehicles feel off the deck.
-fn deck_axes_measures(motion: &crate::sim::GroundMotion) -> serde_json::Value {
+pub(super) fn deck_axes_measures(motion: &crate::sim::GroundMotion) -> serde_json::Value {
     let axes_record = Record {
         metadata: RecordMetadata::default(),
         components: ["X", "Y", "Z"]

@@ -170,15 +170,16 @@ impl Shared {
     pub async fn field(&self, field: &FieldRef) -> Result<Arc<ExcitationField>, FieldError> {
         let (ground_motion, bridge_response) = match field {
             FieldRef::Named(NamedField::Example) => return Ok(self.example.clone()),
+            FieldRef::Named(NamedField::Viaduct) => (
+                super::embedded::GROUND_MOTION_ID,
+                Some(super::embedded::BRIDGE_RESPONSE_ID),
+            ),
             FieldRef::Stored {
                 ground_motion,
                 bridge_response,
-            } => (ground_motion, bridge_response),
+            } => (ground_motion.as_str(), bridge_response.as_deref()),
         };
-        let key = format!(
-            "{ground_motion}/{}",
-            bridge_response.as_deref().unwrap_or("")
-        );
+        let key = format!("{ground_motion}/{}", bridge_response.unwrap_or(""));
         if let Some(f) = self.fields.get(&key) {
             return Ok(f);
         }
@@ -197,7 +198,7 @@ impl Shared {
                 let (under, deck) = self.store.bridge_deck(id).await?.ok_or_else(|| {
                     FieldError::Client(format!("field.bridge_response: no bridge response {id}"))
                 })?;
-                if &under != ground_motion {
+                if under != ground_motion {
                     return Err(FieldError::Client(format!(
                         "field.bridge_response: {id} is the deck's response to ground motion {under}, not {ground_motion}"
                     )));

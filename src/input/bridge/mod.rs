@@ -21,7 +21,7 @@ pub mod opensees;
 pub mod wide_csv;
 
 pub use json::{read_json, write_json};
-pub use nodes::read_node_table;
+pub use nodes::{read_node_table, write_node_table};
 pub use opensees::{
     read_opensees, OpenSeesFile, OpenSeesOptions, RecorderLayout, RecorderResponse,
 };

@@ -142,6 +142,13 @@ pub fn read_node_table(text: &str, file: &str) -> Result<Vec<DeckNode>, InputErr
     Ok(nodes.into_iter().map(|(n, _)| n).collect())
 }
 
+/// Writes a node table that [`read_node_table`] reads: `node,chainage_m` lines.
+pub fn write_node_table(nodes: &[DeckNode]) -> String {
+    std::iter::once("node,chainage_m\n".to_owned())
+        .chain(nodes.iter().map(|n| format!("{},{}\n", n.id, n.chainage_m)))
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -190,3 +190,5 @@ mod tests {
         }
     }
 }
+
+pub mod viaduct;

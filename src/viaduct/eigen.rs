@@ -1,0 +1,119 @@
+//! One plane problem's modes: static condensation of the massless rotations, then the
+//! symmetric eigen-solution of M^-½ K M^-½.
+
+use nalgebra::{DMatrix, SymmetricEigen};
+
+use super::assembly::Plane;
+use super::{invalid, ViaductError};
+
+/// A mode of one plane problem, mass-normalised.
+pub(super) struct PlaneMode {
+    /// Circular frequency [rad/s].
+    pub omega_rad_s: f64,
+    /// Γ = φᵀ M ι for X, Y, Z [kg^½].
+    pub participation: [f64; 3],
+    /// Translations at the deck nodes in X, Y, Z [kg^-½].
+    pub shape: [Vec<f64>; 3],
+}
+
+/// Below this fraction of the largest eigenvalue, an eigenvalue is a rigid-body motion
+/// (round-off of a singular stiffness), not a vibration.
+const RIGID_BODY: f64 = 1e-10;
+
+/// A unit eigenvector with less than this share of its square on translations moves no
+/// deck node.
+const NO_TRANSLATION: f64 = 1e-12;
+
+/// The plane's modes, in increasing frequency.
+pub(super) fn solve(plane: &Plane) -> Result<Vec<PlaneMode>, ViaductError> {
+    let free = (0..plane.mass.len()).filter(|&g| !plane.restrained[g]);
+    let (massed, massless): (Vec<usize>, Vec<usize>) = free.partition(|&g| plane.mass[g] > 0.0);
+    if massed.is_empty() {
+        return Ok(Vec::new());
+    }
+    let k = &plane.stiffness;
+    let block = |rows: &[usize], cols: &[usize]| {
+        DMatrix::from_fn(rows.len(), cols.len(), |r, c| k[(rows[r], cols[c])])
+    };
+    let mut condensed = block(&massed, &massed);
+    if !massless.is_empty() {
+        // Massless rotations follow the translations statically: K̂ = K_mm − K_m0 K_00⁻¹ K_0m.
+        let k00 = block(&massless, &massless);
+        let Some(cholesky) = k00.cholesky() else {
+            return Err(rigid(plane, plane.labels[massless[0] % 3]));
+        };
+        let k0m = block(&massless, &massed);
+        let follow = cholesky.solve(&k0m);
+        condensed -= k0m.transpose() * follow;
+    }
+    let scale: Vec<f64> = massed
+        .iter()
+        .map(|&g| plane.mass[g].sqrt().recip())
+        .collect();
+    let a = DMatrix::from_fn(massed.len(), massed.len(), |r, c| {
+        0.5 * (condensed[(r, c)] + condensed[(c, r)]) * scale[r] * scale[c]
+    });
+    let eigen = SymmetricEigen::new(a);
+    let largest = eigen.eigenvalues.amax();
+    let nodes = plane.mass.len() / 3;
+    let mut modes = Vec::with_capacity(massed.len());
+    for (i, &lambda) in eigen.eigenvalues.iter().enumerate() {
+        let v = eigen.eigenvectors.column(i);
+        if lambda.is_nan() || lambda <= RIGID_BODY * largest {
+            let dominant = (0..massed.len())
+                .max_by(|&a, &b| v[a].abs().total_cmp(&v[b].abs()))
+                .map_or(0, |r| massed[r]);
+            return Err(rigid(plane, plane.labels[dominant % 3]));
+        }
+        // Pure torsion or rotation modes move no deck node: a vehicle on the deck axis
+        // cannot feel them, and the modal model carries translations only.
+        let translating: f64 = massed
+            .iter()
+            .enumerate()
+            .filter(|(_, &g)| plane.translation[g % 3].is_some())
+            .map(|(r, _)| v[r] * v[r])
+            .sum();
+        if translating < NO_TRANSLATION {
+            continue;
+        }
+        let mut shape: [Vec<f64>; 3] = std::array::from_fn(|_| vec![0.0; nodes]);
+        let mut participation = [0.0; 3];
+        for (r, &g) in massed.iter().enumerate() {
+            if let Some(d) = plane.translation[g % 3] {
+                let phi = v[r] * scale[r];
+                shape[d][g / 3] = phi;
+                participation[d] += plane.mass[g] * phi;
+            }
+        }
+        // A mode's sign is arbitrary: make its largest translation positive, so that
+        // the same viaduct gives the same shapes everywhere.
+        let peak = shape
+            .iter()
+            .flatten()
+            .copied()
+            .max_by(|a, b| a.abs().total_cmp(&b.abs()))
+            .unwrap_or(0.0);
+        if peak < 0.0 {
+            shape.iter_mut().flatten().for_each(|x| *x = -*x);
+            participation.iter_mut().for_each(|p| *p = -*p);
+        }
+        modes.push(PlaneMode {
+            omega_rad_s: lambda.sqrt(),
+            participation,
+            shape,
+        });
+    }
+    modes.sort_by(|a, b| a.omega_rad_s.total_cmp(&b.omega_rad_s));
+    Ok(modes)
+}
+
+fn rigid(plane: &Plane, motion: &str) -> ViaductError {
+    invalid(
+        "supports",
+        format!(
+            "the supports leave the deck free to move as a rigid body ({motion}, {} problem): \
+             hold it at one support at least (pinned, fixed, a column, or a spring in that direction)",
+            plane.name
+        ),
+    )
+}

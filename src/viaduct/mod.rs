@@ -1,0 +1,396 @@
+//! Continuous girder viaducts built by quakedrive itself: a straight deck along X of 3D
+//! beam elements (Euler–Bernoulli, 6 DOF per node) on pinned, roller, fixed, spring or
+//! column supports; its modes by a symmetric eigen-solution; the result a
+//! [`ModalModel`] whose deck response [`crate::modal::deck_response`] computes. Pure
+//! library: no I/O.
+//!
+//! Two facts keep it small and fast (docs/model.md, "Built-in viaduct"):
+//! * The structure is symmetric about the vertical XZ plane through the deck axis, so its
+//!   stiffness splits exactly into an in-plane problem (u_x, u_z, θ_y) and an out-of-plane
+//!   one (u_y, θ_x, θ_z), solved separately.
+//! * Mass is lumped at the nodes (translations; the deck's torsional inertia on θ_x), so
+//!   the massless bending rotations are condensed out statically without approximation,
+//!   leaving two translations per node in each problem: a 300-node deck is two dense
+//!   600 × 600 eigenproblems.
+
+mod assembly;
+mod eigen;
+
+use serde::{Deserialize, Serialize};
+
+use crate::input::bridge::DeckNode;
+use crate::modal::{ModalModel, Mode};
+
+/// Why a viaduct cannot be built; names the field.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ViaductError {
+    /// A value out of its range, or supports that do not hold the deck.
+    #[error("{field}: {message}")]
+    Invalid {
+        /// Where (`spans_m[2]`, `supports[0].height_m`).
+        field: String,
+        /// What is wrong and what is expected.
+        message: String,
+    },
+}
+
+fn invalid(field: impl Into<String>, message: impl Into<String>) -> ViaductError {
+    ViaductError::Invalid {
+        field: field.into(),
+        message: message.into(),
+    }
+}
+
+/// The deck's cross-section. Axes: X along the deck, Y lateral, Z up.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Section {
+    /// Young's modulus [Pa].
+    pub e_pa: f64,
+    /// Shear modulus [Pa].
+    pub g_pa: f64,
+    /// Area [m²] (axial stiffness).
+    pub a_m2: f64,
+    /// Second moment about Y [m⁴]: vertical bending.
+    pub i_y_m4: f64,
+    /// Second moment about Z [m⁴]: lateral bending.
+    pub i_z_m4: f64,
+    /// Torsion constant [m⁴].
+    pub j_m4: f64,
+}
+
+/// A pier column under a support: fixed at its base, monolithic with the deck at its
+/// top, one beam element (exact static stiffness of a prismatic column).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Column {
+    /// Height from the fixed base to the deck [m].
+    pub height_m: f64,
+    /// Young's modulus [Pa].
+    pub e_pa: f64,
+    /// Shear modulus [Pa].
+    pub g_pa: f64,
+    /// Area [m²].
+    pub a_m2: f64,
+    /// Second moment about X [m⁴]: the column sways laterally (Y).
+    pub i_x_m4: f64,
+    /// Second moment about Y [m⁴]: the column sways along the deck (X).
+    pub i_y_m4: f64,
+    /// Torsion constant [m⁴] (resists the deck's rotation about Z).
+    pub j_m4: f64,
+    /// Mass per length [kg/m].
+    pub mass_kg_m: f64,
+}
+
+/// What holds the deck at a support line (span end).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+#[serde(tag = "type", rename_all = "snake_case")]
+pub enum Support {
+    /// Bearings holding the three translations and torsion; free to rotate in bending.
+    Pinned,
+    /// As pinned, but sliding along the deck (X free): an expansion bearing.
+    Roller,
+    /// All six degrees of freedom held.
+    Fixed,
+    /// Springs to the ground; an omitted stiffness is zero.
+    Springs {
+        /// Translational stiffness in X, Y, Z [N/m].
+        #[serde(default)]
+        k_n_m: [f64; 3],
+        /// Rotational stiffness about X, Y, Z [N·m/rad].
+        #[serde(default)]
+        k_rot_n_m_rad: [f64; 3],
+    },
+    /// A pier column (fixed base, monolithic top).
+    Column(Column),
+}
+
+fn default_spacing() -> f64 {
+    10.0
+}
+fn default_damping() -> f64 {
+    0.05
+}
+fn default_cutoff() -> f64 {
+    50.0
+}
+
+/// A continuous girder viaduct: spans, section, mass, supports, mesh and damping.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(example = json!({"spans_m": [40.0, 60.0, 40.0],
+    "section": {"e_pa": 3.3e10, "g_pa": 1.4e10, "a_m2": 7.5, "i_y_m4": 6.0, "i_z_m4": 60.0, "j_m4": 12.0},
+    "mass_kg_m": 20000.0,
+    "supports": [{"type": "roller"}, {"type": "pinned"}, {"type": "pinned"}, {"type": "roller"}]}))]
+pub struct ViaductSpec {
+    /// Span lengths [m], in order of increasing chainage.
+    pub spans_m: Vec<f64>,
+    /// The deck's section, the same over the whole length.
+    pub section: Section,
+    /// Mass per length [kg/m], with surfacing and barriers.
+    pub mass_kg_m: f64,
+    /// Mass moment of inertia about the deck axis per length [kg·m²/m] (default: that of
+    /// the section's own mass distribution, `mass_kg_m × (i_y + i_z) / a`).
+    #[serde(default)]
+    pub torsional_inertia_kg_m: Option<f64>,
+    /// One support per span end (`spans_m.len() + 1`), from the start.
+    pub supports: Vec<Support>,
+    /// Largest deck node spacing [m] (default 10); each span is cut into equal elements,
+    /// at least 4.
+    #[serde(default = "default_spacing")]
+    pub node_spacing_m: f64,
+    /// Damping ratio of every mode (default 0.05).
+    #[serde(default = "default_damping")]
+    pub damping_ratio: f64,
+    /// Keep the modes up to this frequency [Hz] (default 50: what a record sampled at
+    /// 0.01 s can excite).
+    #[serde(default = "default_cutoff")]
+    pub max_frequency_hz: f64,
+    /// Keep at most this many modes (the lowest; default: all below the cut-off).
+    #[serde(default)]
+    pub max_modes: Option<usize>,
+}
+
+/// What the eigen-solution found, beside the modes kept.
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct ViaductReport {
+    /// Deck nodes.
+    pub nodes: usize,
+    /// Unrestrained degrees of freedom of the full 3D model.
+    pub dofs: usize,
+    /// Degrees of freedom carrying mass (the size of the two eigenproblems together).
+    pub dynamic_dofs: usize,
+    /// Modes kept (at or below the cut-off), of `dynamic_dofs`.
+    pub modes: usize,
+    /// Natural frequencies of the first modes kept [Hz] (at most 12).
+    pub first_frequencies_hz: Vec<f64>,
+    /// Mass of deck and columns [kg].
+    pub total_mass_kg: f64,
+    /// Mass free to move relative to the ground in X, Y, Z [kg].
+    pub moving_mass_kg: [f64; 3],
+    /// Effective mass of the modes kept, as a share of the moving mass, X, Y, Z.
+    pub effective_mass_share: [f64; 3],
+}
+
+/// A built viaduct: its modal model and the report of its eigen-solution.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Viaduct {
+    /// Deck nodes, modes (mass-normalised, with participation factors) and masses.
+    pub model: ModalModel,
+    /// Sizes, first frequencies and mass participation.
+    pub report: ViaductReport,
+}
+
+/// The deck node chainages: each span cut into `max(4, ceil(L / spacing))` equal elements.
+/// Also the node index of every support line.
+fn mesh(spec: &ViaductSpec) -> (Vec<f64>, Vec<usize>) {
+    let mut chainage = vec![0.0];
+    let mut support_nodes = vec![0];
+    let mut start = 0.0;
+    for &span in &spec.spans_m {
+        let elements = ((span / spec.node_spacing_m).ceil() as usize).max(4);
+        for k in 1..=elements {
+            chainage.push(start + span * k as f64 / elements as f64);
+        }
+        start += span;
+        support_nodes.push(chainage.len() - 1);
+    }
+    (chainage, support_nodes)
+}
+
+fn positive(field: &str, value: f64, what: &str) -> Result<(), ViaductError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(invalid(field, format!("{value}: give a positive {what}")))
+    }
+}
+
+fn non_negative(field: &str, value: f64) -> Result<(), ViaductError> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(invalid(field, format!("{value}: give zero or more")))
+    }
+}
+
+/// The most deck nodes a viaduct may have: two dense 2N × 2N eigenproblems take 0.4 s
+/// at 300 nodes and 4.6 s at 600 (BENCHMARKS.md), growing as N³.
+pub const MAX_NODES: usize = 600;
+
+impl ViaductSpec {
+    /// Checks every number and the count of supports.
+    ///
+    /// # Errors
+    ///
+    /// [`ViaductError::Invalid`] naming the field.
+    pub fn validate(&self) -> Result<(), ViaductError> {
+        if self.spans_m.is_empty() {
+            return Err(invalid(
+                "spans_m",
+                "no spans: give at least one span length",
+            ));
+        }
+        for (i, &span) in self.spans_m.iter().enumerate() {
+            positive(&format!("spans_m[{i}]"), span, "length in metres")?;
+        }
+        let s = &self.section;
+        for (field, value) in [
+            ("section.e_pa", s.e_pa),
+            ("section.g_pa", s.g_pa),
+            ("section.a_m2", s.a_m2),
+            ("section.i_y_m4", s.i_y_m4),
+            ("section.i_z_m4", s.i_z_m4),
+            ("section.j_m4", s.j_m4),
+        ] {
+            positive(field, value, "section property (SI units)")?;
+        }
+        positive("mass_kg_m", self.mass_kg_m, "mass per metre")?;
+        if let Some(i) = self.torsional_inertia_kg_m {
+            non_negative("torsional_inertia_kg_m", i)?;
+        }
+        positive("node_spacing_m", self.node_spacing_m, "spacing")?;
+        if !(self.damping_ratio.is_finite() && (0.0..1.0).contains(&self.damping_ratio)) {
+            return Err(invalid(
+                "damping_ratio",
+                format!(
+                    "{}: give 0 to below 1 (a fraction of critical, not per cent)",
+                    self.damping_ratio
+                ),
+            ));
+        }
+        positive("max_frequency_hz", self.max_frequency_hz, "frequency")?;
+        if self.max_modes == Some(0) {
+            return Err(invalid("max_modes", "0: keep at least one mode"));
+        }
+        if self.supports.len() != self.spans_m.len() + 1 {
+            return Err(invalid(
+                "supports",
+                format!(
+                    "{} supports for {} spans: give one per span end ({}), from the start",
+                    self.supports.len(),
+                    self.spans_m.len(),
+                    self.spans_m.len() + 1
+                ),
+            ));
+        }
+        for (i, support) in self.supports.iter().enumerate() {
+            let at = |f: &str| format!("supports[{i}].{f}");
+            match support {
+                Support::Springs {
+                    k_n_m,
+                    k_rot_n_m_rad,
+                } => {
+                    for (d, k) in k_n_m.iter().chain(k_rot_n_m_rad).enumerate() {
+                        let name = if d < 3 { "k_n_m" } else { "k_rot_n_m_rad" };
+                        non_negative(&format!("{}[{}]", at(name), d % 3), *k)?;
+                    }
+                }
+                Support::Column(c) => {
+                    for (field, value) in [
+                        ("height_m", c.height_m),
+                        ("e_pa", c.e_pa),
+                        ("g_pa", c.g_pa),
+                        ("a_m2", c.a_m2),
+                        ("i_x_m4", c.i_x_m4),
+                        ("i_y_m4", c.i_y_m4),
+                        ("j_m4", c.j_m4),
+                    ] {
+                        positive(&at(field), value, "column property (SI units)")?;
+                    }
+                    non_negative(&at("mass_kg_m"), c.mass_kg_m)?;
+                }
+                Support::Pinned | Support::Roller | Support::Fixed => {}
+            }
+        }
+        let nodes = mesh(self).0.len();
+        if nodes > MAX_NODES {
+            return Err(invalid(
+                "node_spacing_m",
+                format!(
+                    "{nodes} deck nodes at {} m: at most {MAX_NODES}; give a larger spacing",
+                    self.node_spacing_m
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Builds the viaduct: mesh, assembly, condensation, eigen-solution, modal model.
+///
+/// # Errors
+///
+/// [`ViaductError::Invalid`] for a value out of range, or supports that leave the deck a
+/// rigid-body motion (it names the direction).
+pub fn build(spec: &ViaductSpec) -> Result<Viaduct, ViaductError> {
+    spec.validate()?;
+    let (chainage, support_nodes) = mesh(spec);
+    let structure = assembly::assemble(spec, &chainage, &support_nodes);
+    let mut modes: Vec<eigen::PlaneMode> = Vec::new();
+    for plane in &structure.planes {
+        modes.extend(eigen::solve(plane)?);
+    }
+    modes.sort_by(|a, b| a.omega_rad_s.total_cmp(&b.omega_rad_s));
+    let dynamic_dofs = modes.len();
+    let cutoff = std::f64::consts::TAU * spec.max_frequency_hz;
+    modes.retain(|m| m.omega_rad_s <= cutoff);
+    modes.truncate(spec.max_modes.unwrap_or(usize::MAX));
+    if modes.is_empty() {
+        return Err(invalid(
+            "max_frequency_hz",
+            format!(
+                "no mode at or below {} Hz: raise the cut-off",
+                spec.max_frequency_hz
+            ),
+        ));
+    }
+    let nodes: Vec<DeckNode> = chainage
+        .iter()
+        .enumerate()
+        .map(|(k, &x)| DeckNode {
+            id: (k + 1).to_string(),
+            chainage_m: x,
+        })
+        .collect();
+    let moving = structure.moving_mass_kg;
+    let mut share = [0.0; 3];
+    for m in &modes {
+        for d in 0..3 {
+            share[d] += m.participation[d].powi(2) / moving[d];
+        }
+    }
+    let report = ViaductReport {
+        nodes: nodes.len(),
+        dofs: structure.dofs,
+        dynamic_dofs,
+        modes: modes.len(),
+        first_frequencies_hz: modes
+            .iter()
+            .take(12)
+            .map(|m| m.omega_rad_s / std::f64::consts::TAU)
+            .collect(),
+        total_mass_kg: structure.total_mass_kg,
+        moving_mass_kg: moving,
+        effective_mass_share: share,
+    };
+    let model = ModalModel {
+        nodes,
+        modes: modes
+            .into_iter()
+            .map(|m| Mode {
+                period_s: std::f64::consts::TAU / m.omega_rad_s,
+                damping_ratio: spec.damping_ratio,
+                participation: m.participation,
+                shape: m.shape,
+                modal_mass_kg: None,
+            })
+            .collect(),
+        total_mass_kg: Some(structure.total_mass_kg),
+        moving_mass_kg: Some(moving),
+    };
+    Ok(Viaduct { model, report })
+}
+
+#[cfg(test)]
+mod tests;
