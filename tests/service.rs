@@ -32,6 +32,36 @@ macro_rules! on_both_backends {
     };
 }
 
+/// Queues the deck response of a bridge model and waits for the job: its answer (the
+/// response's listing and notes), whose id is the job's.
+fn model_response(c: &Client, s: &Server, model: &str, body: &Value) -> Value {
+    let r = c
+        .post(s.url(&format!("/v1/bridge-models/{model}/responses")))
+        .json(body)
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 202);
+    let location = r.headers()["location"].to_str().unwrap().to_owned();
+    let job: Value = r.json().unwrap();
+    assert_eq!(job["kind"], "deck_response", "{job}");
+    let id = job["id"].as_str().unwrap();
+    assert_eq!(location, format!("/v1/response-jobs/{id}"));
+    let start = Instant::now();
+    loop {
+        let answer = get_json(c, s, &location);
+        match answer["job"]["state"].as_str().unwrap() {
+            "succeeded" => {
+                assert_eq!(answer["bridge_response"]["id"], id, "{answer}");
+                return answer;
+            }
+            "queued" | "running" => {}
+            other => panic!("deck-response job {other}: {answer}"),
+        }
+        assert!(start.elapsed() < Duration::from_secs(30), "{answer}");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
 fn submit(c: &Client, s: &Server, body: &Value) -> (u16, Value) {
     let r = c.post(s.url("/v1/simulations")).json(body).send().unwrap();
     (r.status().as_u16(), r.json().unwrap())
@@ -1448,13 +1478,7 @@ fn bridge_models_give_deck_responses_without_an_fe_program(backend: Backend) {
     let got = get_json(&c, &s, format!("/v1/bridge-models/{id}"));
     assert_eq!(got["modes"][1]["period_s"], 0.3);
 
-    let r = c
-        .post(s.url(&format!("/v1/bridge-models/{id}/responses")))
-        .json(&json!({"ground_motion": gm}))
-        .send()
-        .unwrap();
-    assert_eq!(r.status().as_u16(), 201, "{}", r.text().unwrap());
-    let response: Value = r.json().unwrap();
+    let response = model_response(&c, &s, &id, &json!({"ground_motion": gm}));
     let br = response["bridge_response"]["id"]
         .as_str()
         .unwrap()
@@ -1502,13 +1526,7 @@ fn bridge_models_give_deck_responses_without_an_fe_program(backend: Backend) {
         .as_str()
         .unwrap()
         .to_owned();
-    let r = c
-        .post(s.url(&format!("/v1/bridge-models/{id}/responses")))
-        .json(&json!({"ground_motion": sgm}))
-        .send()
-        .unwrap();
-    assert_eq!(r.status().as_u16(), 201);
-    let sbr = r.json::<Value>().unwrap()["bridge_response"]["id"]
+    let sbr = model_response(&c, &s, &id, &json!({"ground_motion": sgm}))["bridge_response"]["id"]
         .as_str()
         .unwrap()
         .to_owned();
@@ -1603,6 +1621,13 @@ fn bridge_models_give_deck_responses_without_an_fe_program(backend: Backend) {
         .send()
         .unwrap();
     assert_eq!(r.status().as_u16(), 400);
+    let r = c
+        .post(s.url(&format!("/v1/bridge-models/{id}/responses")))
+        .json(&json!({"ground_motion": gm, "modes": 3}))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 400);
+    assert!(r.text().unwrap().contains("modes: 3: give 1 to 2"));
     let r = c
         .post(s.url("/v1/bridge-models/nope/responses"))
         .json(&json!({"ground_motion": gm}))
@@ -2010,13 +2035,12 @@ fn the_embedded_default_viaduct_runs_out_of_the_box(backend: Backend) {
         "{created}"
     );
     let model_id = created["bridge_model"]["id"].as_str().unwrap().to_owned();
-    let r = c
-        .post(s.url(&format!("/v1/bridge-models/{model_id}/responses")))
-        .json(&json!({"ground_motion": "example-viaduct-record"}))
-        .send()
-        .unwrap();
-    assert_eq!(r.status().as_u16(), 201, "{}", r.text().unwrap());
-    let br = r.json::<Value>().unwrap()["bridge_response"]["id"]
+    let br = model_response(
+        &c,
+        &s,
+        &model_id,
+        &json!({"ground_motion": "example-viaduct-record"}),
+    )["bridge_response"]["id"]
         .as_str()
         .unwrap()
         .to_owned();

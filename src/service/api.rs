@@ -122,6 +122,7 @@ fn json_routes() -> OpenApiRouter<ApiState> {
         .routes(routes!(bridge_models::get_bridge_model))
         .routes(routes!(uploads::create_synthetic_ground_motion))
         .routes(routes!(bridge_models::compute_response))
+        .routes(routes!(bridge_models::get_response_job))
         .routes(routes!(vehicles::list_vehicles, vehicles::create_vehicle))
         .routes(routes!(vehicles::get_vehicle, vehicles::delete_vehicle))
         .routes(routes!(studies::submit_study))
@@ -264,6 +265,11 @@ pub(super) fn job_out(job: Job) -> JobOut {
             "curves": format!("/v1/studies/{id}/curves?axis=speed"),
             "cancel": format!("/v1/studies/{id}/cancel"),
         })
+    } else if job.kind == "deck_response" {
+        json!({
+            "self": format!("/v1/response-jobs/{id}"),
+            "bridge_response": format!("/v1/bridge-responses/{id}"),
+        })
     } else {
         json!({
             "self": format!("/v1/simulations/{id}"),
@@ -347,10 +353,10 @@ pub(super) async fn enqueue(
     if created {
         state.shared.wake.notify_one();
     }
-    let collection = if new.kind == "study" {
-        "studies"
-    } else {
-        "simulations"
+    let collection = match new.kind {
+        "study" => "studies",
+        "deck_response" => "response-jobs",
+        _ => "simulations",
     };
     let location = format!("/v1/{collection}/{}", job.id);
     let code = if created {

@@ -1,7 +1,9 @@
 //! Modal bridge models as resources: `POST /v1/bridge-models` stores a bridge's modes (and
-//! its deck node table as a bridge); `POST /v1/bridge-models/{id}/responses` computes the
-//! deck's response to a stored ground motion by modal superposition ([`crate::modal`]) and
-//! stores it as a bridge response, exactly like an uploaded one. No FE program involved.
+//! its deck node table as a bridge), or builds a viaduct from its spec
+//! ([`crate::viaduct`]); `POST /v1/bridge-models/{id}/responses` queues a job that
+//! computes the deck's response to a stored ground motion by modal superposition
+//! ([`crate::modal`]) and stores it as a bridge response, exactly like an uploaded one.
+//! No FE program involved.
 
 use axum::extract::{Path, Query, Request, State};
 use axum::http::{header, StatusCode};
@@ -11,11 +13,17 @@ use serde::{Deserialize, Serialize};
 use serde_json::json;
 use sqlx::Row;
 
+use std::sync::Arc;
+
 use super::api::{json_error, ApiState};
 use super::auth::Tenant;
 use super::error::ApiError;
+use super::queue::Claim;
 use super::store::{now_rfc3339, InputTable, Store};
+use super::store::{JobState, NewJob};
 use super::uploads::{off_thread, require_owned, uploads};
+use super::worker::Outcome;
+use super::Shared;
 use crate::input::assemble::absolute_deck;
 use crate::modal::{deck_response, Integrator, ModalModel, ModalOptions};
 
@@ -51,7 +59,7 @@ pub struct NewBridgeModelQuery {
 }
 
 /// `POST /v1/bridge-models/{id}/responses`.
-#[derive(Debug, Deserialize, utoipa::ToSchema)]
+#[derive(Debug, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 #[schema(example = json!({"ground_motion": "6c1f0f9e-1d8c-4a57-9b0a-2f4f7c3c9d11", "integrator": "exact"}))]
 pub struct ResponseRequest {
@@ -260,23 +268,28 @@ pub async fn get_bridge_model(
     Ok(Json(json!({"bridge_model": info, "modes": modes})))
 }
 
-/// `POST /v1/bridge-models/{id}/responses`: the deck's response to a stored ground motion.
+/// `POST /v1/bridge-models/{id}/responses`: the deck's response to a stored ground motion,
+/// computed as a job.
 #[utoipa::path(post, path = "/v1/bridge-models/{id}/responses", tag = "bridges",
-    params(("id" = String, Path, description = "The bridge model's id")),
+    params(("id" = String, Path, description = "The bridge model's id"),
+        ("Idempotency-Key" = Option<String>, Header, description = "A key of yours: a retried POST with the same key returns the first job (200)")),
     request_body = ResponseRequest,
     responses(
-        (status = 201, description = "Computed (modal superposition, well under a second for 400 modes at 91 nodes) and stored as a bridge response of the model's bridge under that ground motion, as an upload would be; `Location` names it; `notes` give the modes used, their effective mass and warnings", body = Object),
+        (status = 202, description = "Accepted as a job (`kind`: `deck_response`); `Location` names it (`/v1/response-jobs/{job}`). A worker computes the response by modal superposition (well under a second for 400 modes at 91 nodes) and stores it as a bridge response of the model's bridge under that ground motion, as an upload would be, with the job's id", body = super::api::JobOut),
+        (status = 200, description = "A job with this Idempotency-Key exists: that job", body = super::api::JobOut),
         (status = 400, description = "No such ground motion, or an option out of range (named)", body = super::openapi::Problem, content_type = "application/problem+json"),
         (status = 404, description = "No such bridge model", body = super::openapi::Problem, content_type = "application/problem+json"),
+        (status = 503, description = "The queue is full; retry after `Retry-After` seconds", body = super::openapi::Problem, content_type = "application/problem+json"),
     ))]
 pub async fn compute_response(
     State(state): State<ApiState>,
     Tenant(tenant): Tenant,
     Path(id): Path<String>,
+    headers: axum::http::HeaderMap,
     body: Result<Json<ResponseRequest>, axum::extract::rejection::JsonRejection>,
 ) -> Result<Response, ApiError> {
     let Json(request) = body.map_err(json_error)?;
-    let (info, model) = state
+    let (_, model) = state
         .shared
         .store
         .bridge_model(&tenant, &id)
@@ -299,7 +312,7 @@ pub async fn compute_response(
     let ground = state
         .shared
         .store
-        .ground_motion_series(&request.ground_motion)
+        .ground_motion(&request.ground_motion)
         .await?
         .ok_or_else(|| {
             ApiError::BadRequest(format!(
@@ -307,14 +320,25 @@ pub async fn compute_response(
                 request.ground_motion
             ))
         })?;
-    let options = ModalOptions {
-        dt_s: request.dt_s,
-        duration_s: request.duration_s,
-        modes: request.modes,
-        integrator: request.integrator,
-    };
-    let dt = options.dt_s.unwrap_or(ground.dt_s());
-    let duration = options.duration_s.unwrap_or(ground.duration_s());
+    for (field, value) in [("dt_s", request.dt_s), ("duration_s", request.duration_s)] {
+        if let Some(v) = value {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(ApiError::BadRequest(format!(
+                    "{field}: {v}: give a positive number of seconds"
+                )));
+            }
+        }
+    }
+    if let Some(n) = request.modes {
+        if n == 0 || n > model.modes.len() {
+            return Err(ApiError::BadRequest(format!(
+                "modes: {n}: give 1 to {} (the model's modes)",
+                model.modes.len()
+            )));
+        }
+    }
+    let dt = request.dt_s.unwrap_or(ground.0.dt_s);
+    let duration = request.duration_s.unwrap_or(ground.0.duration_s);
     let values = (duration / dt).max(0.0) * model.nodes.len() as f64 * 3.0;
     if !values.is_finite() || values > MAX_VALUES as f64 {
         return Err(ApiError::BadRequest(format!(
@@ -322,39 +346,165 @@ pub async fn compute_response(
             model.nodes.len()
         )));
     }
+    let job = ResponseJob {
+        tenant: tenant.clone(),
+        bridge_model: id,
+        request,
+    };
+    let text = serde_json::to_string(&job).map_err(|e| ApiError::Internal(e.to_string()))?;
+    let inputs = [(job.request.ground_motion.as_str(), None)];
+    let new = NewJob {
+        kind: "deck_response",
+        request: &text,
+        runs: 1,
+        inputs: &inputs,
+    };
+    super::api::enqueue(&state, &headers, new, &tenant).await
+}
+
+/// A deck-response job as stored: whose, which model, what was asked.
+#[derive(Debug, Serialize, Deserialize)]
+struct ResponseJob {
+    tenant: String,
+    bridge_model: String,
+    request: ResponseRequest,
+}
+
+/// Runs a deck-response job: computes the response and stores it under the job's id
+/// (so that a second attempt after a crash finds it instead of storing another).
+pub(super) async fn run_response_job(shared: &Arc<Shared>, claim: &Claim) -> Outcome {
+    let job_id = claim.job.id.clone();
+    let job: ResponseJob = match serde_json::from_str(&claim.job.request) {
+        Ok(j) => j,
+        Err(e) => return Outcome::Failed(format!("stored request unreadable: {e}")),
+    };
+    match shared.store.stored_runs(&job_id, 0..1).await {
+        Ok(done) if !done.is_empty() => return Outcome::Done,
+        Ok(_) => {}
+        Err(e) => return Outcome::Retry(format!("store: {e}")),
+    }
+    let (info, model) = match shared
+        .store
+        .bridge_model(&job.tenant, &job.bridge_model)
+        .await
+    {
+        Ok(Some(found)) => found,
+        Ok(None) => return Outcome::Failed(format!("no bridge model {}", job.bridge_model)),
+        Err(e) => return Outcome::Retry(format!("store: {e}")),
+    };
+    let request = job.request;
+    let ground = match shared
+        .store
+        .ground_motion_series(&request.ground_motion)
+        .await
+    {
+        Ok(Some(g)) => g,
+        Ok(None) => {
+            return Outcome::Failed(format!(
+                "ground_motion: no ground motion {}",
+                request.ground_motion
+            ))
+        }
+        Err(e) => return Outcome::Retry(format!("store: {e}")),
+    };
+    let options = ModalOptions {
+        dt_s: request.dt_s,
+        duration_s: request.duration_s,
+        modes: request.modes,
+        integrator: request.integrator,
+    };
+    let file = format!("{}.modal", info.name);
+    let model_id = job.bridge_model.clone();
+    let computed = shared
+        .solver
+        .run(move || {
+            let components = [
+                ground.component(0),
+                ground.component(1),
+                ground.component(2),
+            ];
+            let recording = deck_response(&model, ground.dt_s(), components, &options)
+                .map_err(|e| e.to_string())?;
+            stored_response(&recording, &ground, &model_id, &file, &options)
+        })
+        .await;
+    let (deck, source) = match computed {
+        Some(Ok(done)) => done,
+        Some(Err(e)) => return Outcome::Failed(e),
+        None => {
+            return Outcome::Failed(
+                "the computation panicked (a bug: the log has the cause)".into(),
+            )
+        }
+    };
     let name = request
         .name
+        .clone()
         .unwrap_or_else(|| format!("{} (modal)", info.name));
-    let file = format!("{}.modal", info.name);
-    let (deck, source) = off_thread(move || {
-        let components = [
-            ground.component(0),
-            ground.component(1),
-            ground.component(2),
-        ];
-        let recording = deck_response(&model, ground.dt_s(), components, &options)
-            .map_err(|e| e.to_string())?;
-        stored_response(&recording, &ground, &id, &file, &options)
-    })
-    .await?;
-    let response = state
-        .shared
+    let inserted = shared
         .store
-        .put_bridge_response(
-            &tenant,
+        .insert_bridge_response(
+            job_id.clone(),
+            &job.tenant,
             &name,
             (&request.ground_motion, Some(&info.bridge_id)),
             &deck,
             &source,
         )
-        .await?;
-    let location = format!("/v1/bridge-responses/{}", response.id);
-    Ok((
-        StatusCode::CREATED,
-        [(header::LOCATION, location)],
-        Json(json!({"bridge_response": response, "notes": source["notes"]})),
-    )
-        .into_response())
+        .await;
+    if let Err(e) = inserted {
+        // An earlier attempt stored it and crashed before recording the run.
+        match shared
+            .store
+            .owner(InputTable::BridgeResponses, &job_id)
+            .await
+        {
+            Ok(Some(_)) => {}
+            _ => return Outcome::Retry(format!("storing the response: {e}")),
+        }
+    }
+    let summary = json!({"bridge_response_id": job_id, "notes": source["notes"]}).to_string();
+    match shared.store.put_run(&job_id, 0, &summary, None).await {
+        Ok(()) => Outcome::Done,
+        Err(e) => Outcome::Retry(format!("store: {e}")),
+    }
+}
+
+/// `GET /v1/response-jobs/{id}`: a deck-response job, with the response once computed.
+#[utoipa::path(get, path = "/v1/response-jobs/{id}", tag = "bridges",
+    params(("id" = String, Path, description = "The job's id")),
+    responses(
+        (status = 200, description = "`job` (state, attempts, error); once succeeded, `bridge_response` (its listing: the id is the job's) and `notes` (modes used, their effective mass, warnings)", body = Object),
+        (status = 404, description = "No such deck-response job (or another tenant's)", body = super::openapi::Problem, content_type = "application/problem+json"),
+    ))]
+pub async fn get_response_job(
+    State(state): State<ApiState>,
+    Tenant(tenant): Tenant,
+    Path(id): Path<String>,
+) -> Result<Json<serde_json::Value>, ApiError> {
+    let job = super::api::find(&state, &id, &tenant)
+        .await
+        .ok()
+        .filter(|j| j.kind == "deck_response")
+        .ok_or_else(|| ApiError::NotFound(format!("no deck-response job {id}")))?;
+    if job.state != JobState::Succeeded {
+        return Ok(Json(json!({"job": super::api::job_out(job)})));
+    }
+    let run = state.shared.store.runs(&id).await?;
+    let summary: serde_json::Value = run
+        .first()
+        .and_then(|s| serde_json::from_str(s).ok())
+        .unwrap_or_default();
+    let response = state
+        .shared
+        .store
+        .bridge_response(&id)
+        .await?
+        .map(|(info, _)| info);
+    Ok(Json(
+        json!({"job": super::api::job_out(job), "bridge_response": response,
+                   "notes": summary["notes"]}),
+    ))
 }
 
 /// A modal model from JSON, or `{"viaduct": SPEC}`: a viaduct the built-in FE model

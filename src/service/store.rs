@@ -15,7 +15,7 @@ use sqlx::{AnyPool, Row};
 /// A checked job, ready to be queued.
 #[derive(Debug, Clone, Copy)]
 pub struct NewJob<'a> {
-    /// `simulation` or `study`.
+    /// `simulation`, `study` or `deck_response`.
     pub kind: &'static str,
     /// The request as stored (JSON).
     pub request: &'a str,

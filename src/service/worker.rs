@@ -319,10 +319,10 @@ async fn run_shard(shared: &Arc<Shared>, claim: Claim, interrupt: &watch::Receiv
     tracing::info!(job = %id, kind = %claim.job.kind, shard = claim.shard_index,
         runs = ?claim.runs, attempt = claim.attempts, worker = %shared.identity.id, "shard started");
     let _ = shared.changes.send(id.clone());
-    let outcome = if claim.job.kind == "study" {
-        super::studies::run_shard(shared, &claim, &stop).await
-    } else {
-        run_simulation(shared, &claim, &stop).await
+    let outcome = match claim.job.kind.as_str() {
+        "study" => super::studies::run_shard(shared, &claim, &stop).await,
+        "deck_response" => super::bridge_models::run_response_job(shared, &claim).await,
+        _ => run_simulation(shared, &claim, &stop).await,
     };
     let (store, worker) = (&shared.store, shared.identity.id.as_str());
     let recorded = match &outcome {
