@@ -2010,17 +2010,14 @@ fn the_embedded_default_viaduct_runs_out_of_the_box(backend: Backend) {
 
     // A viaduct of three spans on columns, built by the service; its response to the
     // default's record; a simulation on it.
+    let column = json!({"type": "column", "height_m": 20.0, "e_pa": 3.0e10, "g_pa": 1.25e10,
+        "a_m2": 9.0, "i_x_m4": 6.75, "i_y_m4": 6.75, "j_m4": 11.4, "mass_kg_m": 22500.0});
     let spec = json!({"viaduct": {
         "spans_m": [40.0, 60.0, 40.0],
         "section": {"e_pa": 3.3e10, "g_pa": 1.4e10, "a_m2": 7.5, "i_y_m4": 6.0, "i_z_m4": 60.0, "j_m4": 12.0},
         "mass_kg_m": 20000.0,
         "node_spacing_m": 5.0,
-        "supports": [{"type": "roller"},
-                     {"type": "column", "height_m": 20.0, "e_pa": 3.0e10, "g_pa": 1.25e10, "a_m2": 9.0,
-                      "i_x_m4": 6.75, "i_y_m4": 6.75, "j_m4": 11.4, "mass_kg_m": 22500.0},
-                     {"type": "column", "height_m": 20.0, "e_pa": 3.0e10, "g_pa": 1.25e10, "a_m2": 9.0,
-                      "i_x_m4": 6.75, "i_y_m4": 6.75, "j_m4": 11.4, "mass_kg_m": 22500.0},
-                     {"type": "roller"}]}});
+        "supports": [{"type": "roller"}, column, column, {"type": "roller"}]}});
     let r = c
         .post(s.url("/v1/bridge-models?name=three%20spans"))
         .json(&spec)

@@ -24,12 +24,13 @@ const RIGID_BODY: f64 = 1e-10;
 /// deck node.
 const NO_TRANSLATION: f64 = 1e-12;
 
-/// The plane's modes, in increasing frequency.
-pub(super) fn solve(plane: &Plane) -> Result<Vec<PlaneMode>, ViaductError> {
+/// The plane's modes that move the deck, in increasing frequency, and the size of its
+/// eigenproblem (its degrees of freedom with mass).
+pub(super) fn solve(plane: &Plane) -> Result<(Vec<PlaneMode>, usize), ViaductError> {
     let free = (0..plane.mass.len()).filter(|&g| !plane.restrained[g]);
     let (massed, massless): (Vec<usize>, Vec<usize>) = free.partition(|&g| plane.mass[g] > 0.0);
     if massed.is_empty() {
-        return Ok(Vec::new());
+        return Ok((Vec::new(), 0));
     }
     let k = &plane.stiffness;
     let block = |rows: &[usize], cols: &[usize]| {
@@ -104,7 +105,7 @@ pub(super) fn solve(plane: &Plane) -> Result<Vec<PlaneMode>, ViaductError> {
         });
     }
     modes.sort_by(|a, b| a.omega_rad_s.total_cmp(&b.omega_rad_s));
-    Ok(modes)
+    Ok((modes, massed.len()))
 }
 
 fn rigid(plane: &Plane, motion: &str) -> ViaductError {

@@ -160,7 +160,8 @@ pub struct ViaductReport {
     pub dofs: usize,
     /// Degrees of freedom carrying mass (the size of the two eigenproblems together).
     pub dynamic_dofs: usize,
-    /// Modes kept (at or below the cut-off), of `dynamic_dofs`.
+    /// Modes kept: those at or below the cut-off that move the deck (of `dynamic_dofs`;
+    /// pure torsion modes of a deck held at its supports move no deck node).
     pub modes: usize,
     /// Natural frequencies of the first modes kept [Hz] (at most 12).
     pub first_frequencies_hz: Vec<f64>,
@@ -328,11 +329,13 @@ pub fn build(spec: &ViaductSpec) -> Result<Viaduct, ViaductError> {
     let (chainage, support_nodes) = mesh(spec);
     let structure = assembly::assemble(spec, &chainage, &support_nodes);
     let mut modes: Vec<eigen::PlaneMode> = Vec::new();
+    let mut dynamic_dofs = 0;
     for plane in &structure.planes {
-        modes.extend(eigen::solve(plane)?);
+        let (plane_modes, size) = eigen::solve(plane)?;
+        modes.extend(plane_modes);
+        dynamic_dofs += size;
     }
     modes.sort_by(|a, b| a.omega_rad_s.total_cmp(&b.omega_rad_s));
-    let dynamic_dofs = modes.len();
     let cutoff = std::f64::consts::TAU * spec.max_frequency_hz;
     modes.retain(|m| m.omega_rad_s <= cutoff);
     modes.truncate(spec.max_modes.unwrap_or(usize::MAX));
