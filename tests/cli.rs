@@ -435,8 +435,17 @@ fn the_default_viaduct_rebuilt_from_files_gives_the_studys_answer() {
         &p("model.json"),
         "--nodes-out",
         &p("nodes.csv"),
+        "--spec-out",
+        &p("viaduct.json"),
     ]);
     assert!(out.status.success(), "{}", stderr(&out));
+    // The default's spec, written out, builds the same model.
+    let again = quakedrive(&["viaduct", &p("viaduct.json")]);
+    assert!(again.status.success(), "{}", stderr(&again));
+    assert_eq!(
+        String::from_utf8_lossy(&again.stdout).trim(),
+        std::fs::read_to_string(p("model.json")).unwrap().trim()
+    );
     assert!(stderr(&out).contains("\"nodes\":91"), "{}", stderr(&out));
     let (record, model, nodes, deck) = (
         p("record.json"),

@@ -649,6 +649,40 @@ fn api_keys_separate_tenants(backend: Backend) {
         .json()
         .unwrap();
     assert_eq!(list["items"].as_array().unwrap().len(), 0);
+    // The embedded default is the development tenant's, but every tenant runs on it by name.
+    let r = c
+        .get(s.url("/v1/ground-motions/example-viaduct-record"))
+        .bearer_auth(&bob)
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 404);
+    let r = c
+        .post(s.url("/v1/simulations"))
+        .bearer_auth(&bob)
+        .json(&json!({"field": "viaduct", "vehicles": [{"vehicle": "bus", "speed_m_s": 10.0}]}))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 202);
+    let viaduct_job: Value = r.json().unwrap();
+    let viaduct_job = viaduct_job["id"].as_str().unwrap();
+    let start = Instant::now();
+    loop {
+        let job: Value = c
+            .get(s.url(&format!("/v1/simulations/{viaduct_job}")))
+            .bearer_auth(&bob)
+            .send()
+            .unwrap()
+            .json()
+            .unwrap();
+        if job["state"] == "succeeded" {
+            break;
+        }
+        assert!(
+            job["state"] != "failed" && start.elapsed() < Duration::from_secs(30),
+            "{job}"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
     let theirs = json!({"field": {"ground_motion": gm_id}, "vehicles": [{"vehicle": "car", "speed_m_s": 1.0}]});
     let r = c
         .post(s.url("/v1/simulations"))

@@ -227,6 +227,10 @@ enum Command {
         /// --bridge NODES RESPONSE`.
         #[arg(long, value_name = "FILE")]
         nodes_out: Option<PathBuf>,
+        /// Also write the spec, defaults filled in, here (with `example`: the embedded
+        /// default's spec, to edit or to post as `{"viaduct": SPEC}`).
+        #[arg(long, value_name = "FILE")]
+        spec_out: Option<PathBuf>,
     },
     /// Compute a bridge deck's absolute accelerations under a ground motion from the
     /// bridge's modes (modal superposition) and write them as a deck-response JSON file,
@@ -686,6 +690,7 @@ fn run(cli: Cli) -> Result<(), String> {
             spec,
             out,
             nodes_out,
+            spec_out,
         } => {
             let parsed = if spec.as_os_str() == "example" {
                 crate::example::viaduct::viaduct_spec()
@@ -702,6 +707,11 @@ fn run(cli: Cli) -> Result<(), String> {
                     )
                 })?
             };
+            if let Some(path) = spec_out {
+                let text = serde_json::to_string_pretty(&parsed).map_err(|e| e.to_string())?;
+                std::fs::write(&path, text + "\n")
+                    .map_err(|e| format!("{}: {e}", path.display()))?;
+            }
             let viaduct = crate::viaduct::build(&parsed).map_err(|e| e.to_string())?;
             eprintln!(
                 "note: {}",
