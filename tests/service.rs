@@ -1620,6 +1620,49 @@ fn bridge_models_give_deck_responses_without_an_fe_program(backend: Backend) {
         .unwrap()
         .contains("total mass is unknown"));
 
+    // OpenSees' own report (`modalProperties -file`) for the same mode, with the damping it
+    // does not hold given as Rayleigh coefficients; its free mass gives the share.
+    let rule = "# ------------- ------------- ------------- ------------- ------------- ------------- -------------";
+    let report = format!(
+        "# MODAL ANALYSIS REPORT\n\n* 1. DOMAIN SIZE:\n# size\n3\n\n\
+         * 2. EIGENVALUE ANALYSIS:\n#          MODE        LAMBDA         OMEGA     FREQUENCY        PERIOD\n{}\n\
+         1 61.685 7.85398 1.25 0.8\n\n\
+         * 4. TOTAL FREE MASS OF THE STRUCTURE:\n# free\n#            MX            MY            MZ           RMX           RMY           RMZ\n{rule}\n\
+         740000 740000 740000 0 0 0\n\n\
+         * 6. MODAL PARTICIPATION FACTORS:\n# mpf\n#          MODE            MX            MY            MZ           RMX           RMY           RMZ\n{rule}\n\
+         1 0 600 0 0 0 0\n\n\
+         * 7. MODAL PARTICIPATION MASSES:\n# mpm\n#          MODE            MX            MY            MZ           RMX           RMY           RMZ\n{rule}\n\
+         1 0 360000 0 0 0 0\n",
+        &rule[..71]
+    );
+    let report_form = || {
+        reqwest::blocking::multipart::Form::new()
+            .part("modes", part(&report, "ModalReport.txt"))
+            .part("shapes", part(&shapes, "shapes.csv"))
+            .part("nodes", part(nodes, "nodes.csv"))
+    };
+    let r = c
+        .post(s.url("/v1/bridge-models?rayleigh=0.1,0.002"))
+        .multipart(report_form())
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 201, "{}", r.text().unwrap());
+    let from_report: Value = r.json().unwrap();
+    let share = from_report["bridge_model"]["effective_mass_share"][1]
+        .as_f64()
+        .unwrap();
+    assert!(
+        (share - 360_000.0 / 740_000.0).abs() < 1e-12,
+        "{from_report}"
+    );
+    let r = c
+        .post(s.url("/v1/bridge-models"))
+        .multipart(report_form())
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 400);
+    assert!(r.text().unwrap().contains("holds no damping"));
+
     // Bad input, named.
     let form = reqwest::blocking::multipart::Form::new()
         .part("modes", part(&modes.replace("0.02", "2"), "modes.csv"))

@@ -123,9 +123,35 @@ pub fn read_modal_model(
     modes: &Path,
     shapes: Option<&Path>,
     nodes: Option<&Path>,
+    damping: Option<crate::input::modal_report::ModalDamping>,
 ) -> Result<crate::modal::ModalModel, String> {
     let name = |p: &Path| p.display().to_string();
     let text = read_text(modes)?;
+    if crate::input::modal_report::is_modal_report(&text) {
+        let (Some(shapes), Some(nodes)) = (shapes, nodes) else {
+            return Err(format!(
+                "{}: a modalProperties report needs --shapes (the mode-shape table) and --nodes",
+                name(modes)
+            ));
+        };
+        let damping = damping.ok_or_else(|| {
+            format!("{}: a modalProperties report holds no damping: give --damping RATIO or --rayleigh A0,A1", name(modes))
+        })?;
+        let table = crate::input::bridge::read_node_table(&read_text(nodes)?, &name(nodes))
+            .map_err(|e| e.to_string())?;
+        return crate::input::modal_report::read_modal_report(
+            &text,
+            &name(modes),
+            &read_text(shapes)?,
+            &name(shapes),
+            table,
+            damping,
+        )
+        .map_err(|e| e.to_string());
+    }
+    if damping.is_some() {
+        return Err("--damping and --rayleigh go with a modalProperties report; the modes table and JSON hold each mode's damping".into());
+    }
     match (shapes, nodes) {
         (None, None) => {
             crate::input::modal::read_modal_json(&text, &name(modes)).map_err(|e| e.to_string())

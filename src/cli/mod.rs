@@ -239,7 +239,9 @@ enum Command {
         #[command(flatten)]
         ground: GroundFlags,
         /// The modal model: a JSON file (docs/inputs.md), or the modes table (CSV:
-        /// mode, period_s, damping_ratio, gamma_x/y/z, ...) with --shapes and --nodes.
+        /// mode, period_s, damping_ratio, gamma_x/y/z, ...) or an OpenSees
+        /// `modalProperties -file` report (then --damping or --rayleigh), with --shapes and
+        /// --nodes.
         #[arg(long, value_name = "FILE")]
         modes: PathBuf,
         /// The mode-shape table (CSV: mode, node_id, phi_x, phi_y, phi_z).
@@ -251,6 +253,13 @@ enum Command {
         /// Use the first N modes (default: all).
         #[arg(long, value_name = "N")]
         use_modes: Option<usize>,
+        /// With a `modalProperties` report as --modes: the damping ratio of every mode.
+        #[arg(long, value_name = "RATIO", conflicts_with = "rayleigh")]
+        damping: Option<f64>,
+        /// With a `modalProperties` report as --modes: the FE model's Rayleigh coefficients
+        /// `a0,a1` (C = a0 M + a1 K), giving each mode's damping ratio.
+        #[arg(long, value_name = "A0,A1")]
+        rayleigh: Option<String>,
         /// Output time step [s] (default: the record's).
         #[arg(long)]
         dt: Option<f64>,
@@ -733,13 +742,17 @@ fn run(cli: Cli) -> Result<(), String> {
             shapes,
             nodes,
             use_modes,
+            damping,
+            rayleigh,
             dt,
             duration,
             integrator,
             out,
         } => {
             let ground = GroundArgs::from(ground);
-            let model = load::read_modal_model(&modes, shapes.as_deref(), nodes.as_deref())?;
+            let damping = crate::input::modal_report::damping_from(damping, rayleigh.as_deref())?;
+            let model =
+                load::read_modal_model(&modes, shapes.as_deref(), nodes.as_deref(), damping)?;
             let motion = load::load_ground(&ground)?;
             let options = crate::modal::ModalOptions {
                 dt_s: dt,

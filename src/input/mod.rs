@@ -11,6 +11,7 @@ pub mod axes;
 pub mod bridge;
 pub mod describe;
 pub mod modal;
+pub mod modal_report;
 pub mod motion;
 
 use serde::{Deserialize, Serialize};

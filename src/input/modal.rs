@@ -156,6 +156,38 @@ pub fn read_modal_csv(
         return Err(InputError::in_file(modes_file, "no modes after the header"));
     }
 
+    fill_shapes(
+        &mut modes,
+        &index_of,
+        modes_file,
+        shapes_text,
+        shapes_file,
+        &nodes,
+    )?;
+    let model = ModalModel {
+        nodes,
+        modes,
+        total_mass_kg: best_ratio
+            .filter(|b| b.0 > 0.0)
+            .map(|(ratio, gamma2)| gamma2 / ratio),
+        moving_mass_kg: None,
+    };
+    model
+        .validate()
+        .map_err(|e| InputError::in_file(modes_file, e.to_string()))?;
+    Ok(model)
+}
+
+/// Fills the modes' shapes from a mode-shape table (`mode,node_id,phi_x,phi_y,phi_z`):
+/// every mode of `index_of` (its id → index in `modes`) at every deck node.
+pub(super) fn fill_shapes(
+    modes: &mut [Mode],
+    index_of: &HashMap<String, usize>,
+    modes_file: &str,
+    shapes_text: &str,
+    shapes_file: &str,
+    nodes: &[DeckNode],
+) -> Result<(), InputError> {
     let columns = header(shapes_text, shapes_file)?;
     let need = |name: &str| {
         columns.get(name).copied().ok_or_else(|| {
@@ -229,18 +261,7 @@ pub fn read_modal_csv(
             ));
         }
     }
-    let model = ModalModel {
-        nodes,
-        modes,
-        total_mass_kg: best_ratio
-            .filter(|b| b.0 > 0.0)
-            .map(|(ratio, gamma2)| gamma2 / ratio),
-        moving_mass_kg: None,
-    };
-    model
-        .validate()
-        .map_err(|e| InputError::in_file(modes_file, e.to_string()))?;
-    Ok(model)
+    Ok(())
 }
 
 /// A modal model from JSON: `{"nodes": [{"id", "chainage_m"}], "modes": [{"period_s",

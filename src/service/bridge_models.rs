@@ -56,6 +56,12 @@ pub struct BridgeModelInfo {
 pub struct NewBridgeModelQuery {
     /// A name (default: `bridge model`).
     name: Option<String>,
+    /// With an OpenSees `modalProperties` report as the `modes` part: every mode's damping
+    /// ratio (the report holds none).
+    damping_ratio: Option<f64>,
+    /// With a `modalProperties` report: the FE model's Rayleigh coefficients `a0,a1`
+    /// (C = a0 M + a1 K) instead of `damping_ratio`.
+    rayleigh: Option<String>,
 }
 
 /// `POST /v1/bridge-models/{id}/responses`.
@@ -175,7 +181,7 @@ impl Store {
 #[utoipa::path(post, path = "/v1/bridge-models", tag = "bridges",
     params(NewBridgeModelQuery),
     request_body(content = String, content_type = "multipart/form-data",
-        description = "Parts `modes` (the modes table, CSV), `shapes` (the mode-shape table, CSV) and `nodes` (the deck node table); or one JSON model as the body or a `model` part: `{\"nodes\": [{\"id\", \"chainage_m\"}], \"modes\": [{\"period_s\", \"damping_ratio\", \"participation\": [x, y, z], \"shape\": [[...], [...], [...]]}], \"total_mass_kg\"}`; or `{\"viaduct\": SPEC}`: a continuous girder viaduct for the built-in FE model to build (`spans_m`, `section` {`e_pa`, `g_pa`, `a_m2`, `i_y_m4`, `i_z_m4`, `j_m4`}, `mass_kg_m`, `supports` [{`type`: `pinned`|`roller`|`fixed`|`springs`|`column`, ...}], `node_spacing_m`, `damping_ratio`, `max_frequency_hz`, `max_modes`; docs/inputs.md)"),
+        description = "Parts `modes` (the modes table, CSV, or an OpenSees `modalProperties -file` report with `damping_ratio=` or `rayleigh=a0,a1`), `shapes` (the mode-shape table, CSV) and `nodes` (the deck node table); or one JSON model as the body or a `model` part: `{\"nodes\": [{\"id\", \"chainage_m\"}], \"modes\": [{\"period_s\", \"damping_ratio\", \"participation\": [x, y, z], \"shape\": [[...], [...], [...]]}], \"total_mass_kg\"}`; or `{\"viaduct\": SPEC}`: a continuous girder viaduct for the built-in FE model to build (`spans_m`, `section` {`e_pa`, `g_pa`, `a_m2`, `i_y_m4`, `i_z_m4`, `j_m4`}, `mass_kg_m`, `supports` [{`type`: `pinned`|`roller`|`fixed`|`springs`|`column`, ...}], `node_spacing_m`, `damping_ratio`, `max_frequency_hz`, `max_modes`; docs/inputs.md)"),
     responses(
         (status = 201, description = "Stored with a bridge holding its node table; `Location` names it; `warnings` say whether the modes miss a significant share of the effective mass; for a viaduct, `viaduct` reports the eigen-solution (nodes, DOF, modes kept, first frequencies, moving mass and effective-mass share per direction)", body = Object),
         (status = 400, description = "A table or the model cannot be read, or a value is out of range (the problem names the file, line, mode or node)", body = super::openapi::Problem, content_type = "application/problem+json"),
@@ -189,6 +195,9 @@ pub async fn create_bridge_model(
 ) -> Result<Response, ApiError> {
     let files = uploads(request, "model.json").await?;
     let name = query.name.unwrap_or_else(|| "bridge model".to_owned());
+    let damping =
+        crate::input::modal_report::damping_from(query.damping_ratio, query.rayleigh.as_deref())
+            .map_err(ApiError::BadRequest)?;
     let (model, viaduct) = off_thread(move || {
         let text = |field: &str| -> Result<Option<(String, String)>, String> {
             files
@@ -208,6 +217,14 @@ pub async fn create_bridge_model(
             return Err("give the model as JSON (the body, or a `model` part), or the parts `modes`, `shapes` and `nodes` (CSV)".to_owned());
         };
         let table = crate::input::bridge::read_node_table(&nodes.1, &nodes.0).map_err(|e| e.to_string())?;
+        if crate::input::modal_report::is_modal_report(&modes.1) {
+            let damping = damping.ok_or_else(|| {
+                format!("{}: a modalProperties report holds no damping: give damping_ratio= or rayleigh=a0,a1", modes.0)
+            })?;
+            return crate::input::modal_report::read_modal_report(&modes.1, &modes.0, &shapes.1, &shapes.0, table, damping)
+                .map(|model| (model, None))
+                .map_err(|e| e.to_string());
+        }
         crate::input::modal::read_modal_csv(&modes.1, &modes.0, &shapes.1, &shapes.0, table)
             .map(|model| (model, None))
             .map_err(|e| e.to_string())
