@@ -8,7 +8,8 @@
 //! `meff_ratio_x|y|z` (effective mass / total mass, from which the total mass follows).
 //!
 //! `mode_shapes.csv`: a header `mode,node_id,phi_x,phi_y,phi_z[,phi_rx]`, one row per mode
-//! and deck node; every mode of the modes table at every node of the node table.
+//! and deck node; every mode of the modes table at every node of the node table. Both
+//! tables may separate their cells by whitespace instead of commas.
 
 use std::collections::HashMap;
 
@@ -16,9 +17,14 @@ use super::bridge::DeckNode;
 use super::InputError;
 use crate::modal::{ModalModel, Mode};
 
-/// Splits a CSV line (no quoting in these tables).
+/// Splits a line of these tables: commas, or else whitespace (what a Tcl `puts` loop
+/// over `nodeEigenvector` prints); no quoting.
 fn cells(line: &str) -> Vec<&str> {
-    line.split(',').map(str::trim).collect()
+    if line.contains(',') {
+        line.split(',').map(str::trim).collect()
+    } else {
+        line.split_whitespace().collect()
+    }
 }
 
 /// The header's columns by name.
@@ -321,6 +327,17 @@ mod tests {
         assert_eq!(model.total_mass_kg, Some(20_000.0));
         let json = serde_json::to_string(&model).unwrap();
         assert_eq!(read_modal_json(&json, "model.json").unwrap(), model);
+        // The same tables separated by whitespace, as a Tcl loop prints them.
+        let spaced = |t: &str| t.replace(',', "  ");
+        let again = read_modal_csv(
+            &spaced(MODES),
+            "modes.txt",
+            &spaced(&shapes()),
+            "shapes.txt",
+            nodes(),
+        )
+        .unwrap();
+        assert_eq!(again, model);
     }
 
     #[test]
