@@ -2169,6 +2169,47 @@ fn the_embedded_default_viaduct_runs_out_of_the_box(backend: Backend) {
     );
 }
 
+/// A deck-response job whose server is killed while it computes runs again after the
+/// restart and stores its response once, under the job's id.
+fn a_deck_response_job_survives_a_crash(backend: Backend) {
+    let Some(db) = Db::new(backend) else { return };
+    let args = ["--workers", "1", "--lease-s", "2"];
+    let s = Server::start(&db, &args);
+    let c = client();
+    // The embedded viaduct's 308 modes for 120 s at 2 ms: 1.6e7 values, a few seconds.
+    let body =
+        json!({"ground_motion": "example-viaduct-record", "duration_s": 120.0, "dt_s": 0.002});
+    let r = c
+        .post(s.url("/v1/bridge-models/example-viaduct-modes/responses"))
+        .json(&body)
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 202, "{}", r.text().unwrap());
+    let id = r.json::<Value>().unwrap()["id"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    wait_for(&c, &s, &id, "running", Duration::from_secs(20));
+    s.kill();
+    let s = Server::start(&db, &args);
+    let start = Instant::now();
+    let answer = loop {
+        let answer = get_json(&c, &s, format!("/v1/response-jobs/{id}"));
+        if answer["job"]["state"] == "succeeded" {
+            break answer;
+        }
+        assert!(
+            answer["job"]["state"] != "failed" && start.elapsed() < Duration::from_secs(120),
+            "{answer}"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    };
+    assert!(answer["job"]["attempts"].as_i64().unwrap() >= 2, "{answer}");
+    assert_eq!(answer["bridge_response"]["id"], id.as_str());
+    assert_eq!(answer["bridge_response"]["steps"], 60_001);
+    assert_eq!(answer["bridge_response"]["nodes"], 91);
+}
+
 on_both_backends!(
     a_simulation_goes_from_submission_to_result,
     bridge_models_give_deck_responses_without_an_fe_program,
@@ -2193,4 +2234,5 @@ on_both_backends!(
     the_papers_fig6_study_runs_in_one_call_and_adds_up,
     studies_scale_to_target_pgas_fit_fragility_and_cancel,
     the_embedded_default_viaduct_runs_out_of_the_box,
+    a_deck_response_job_survives_a_crash,
 );
