@@ -2078,6 +2078,13 @@ fn the_embedded_default_viaduct_runs_out_of_the_box(backend: Backend) {
         "{result}"
     );
 
+    // A simulation is not a deck-response job.
+    let r = c
+        .get(s.url(&format!("/v1/response-jobs/{id}")))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 404);
+
     // Restarted on the same database: nothing stored twice.
     s.kill();
     let s = Server::start(&db, &[]);

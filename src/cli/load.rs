@@ -33,6 +33,19 @@ fn read_text(path: &Path) -> Result<String, String> {
     String::from_utf8(bytes).map_err(|e| format!("{}: not UTF-8 text: {e}", path.display()))
 }
 
+/// Reads a JSON spec file; errors name the file, line and column.
+pub fn read_json_file<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, String> {
+    let text = read_text(path)?;
+    serde_json::from_str(&text).map_err(|e| {
+        format!(
+            "{}, line {}: column {}: {e}",
+            path.display(),
+            e.line(),
+            e.column()
+        )
+    })
+}
+
 /// Reads every record file and returns their components in order, with the records.
 pub fn read_records(
     paths: &[PathBuf],

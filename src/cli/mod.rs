@@ -674,17 +674,7 @@ fn run(cli: Cli) -> Result<(), String> {
             )?)
         }
         Command::Synth { spec, out } => {
-            let text = load::read_file(&spec).and_then(|b| {
-                String::from_utf8(b).map_err(|e| format!("{}: {e}", spec.display()))
-            })?;
-            let parsed: crate::synth::SyntheticSpec = serde_json::from_str(&text).map_err(|e| {
-                format!(
-                    "{}, line {}: column {}: {e}",
-                    spec.display(),
-                    e.line(),
-                    e.column()
-                )
-            })?;
+            let parsed: crate::synth::SyntheticSpec = load::read_json_file(&spec)?;
             let motion = crate::synth::synthesize(&parsed).map_err(|e| e.to_string())?;
             for note in &motion.notes {
                 eprintln!("note: {note}");
@@ -704,17 +694,7 @@ fn run(cli: Cli) -> Result<(), String> {
             let parsed = if spec.as_os_str() == "example" {
                 crate::example::viaduct::viaduct_spec()
             } else {
-                let text = load::read_file(&spec).and_then(|b| {
-                    String::from_utf8(b).map_err(|e| format!("{}: {e}", spec.display()))
-                })?;
-                serde_json::from_str(&text).map_err(|e| {
-                    format!(
-                        "{}, line {}: column {}: {e}",
-                        spec.display(),
-                        e.line(),
-                        e.column()
-                    )
-                })?
+                load::read_json_file(&spec)?
             };
             if let Some(path) = spec_out {
                 let text = serde_json::to_string_pretty(&parsed).map_err(|e| e.to_string())?;

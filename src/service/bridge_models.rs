@@ -5,6 +5,8 @@
 //! ([`crate::modal`]) and stores it as a bridge response, exactly like an uploaded one.
 //! No FE program involved.
 
+use std::sync::Arc;
+
 use axum::extract::{Path, Query, Request, State};
 use axum::http::{header, StatusCode};
 use axum::response::{IntoResponse, Response};
@@ -13,14 +15,11 @@ use serde::{Deserialize, Serialize};
 use serde_json::json;
 use sqlx::Row;
 
-use std::sync::Arc;
-
 use super::api::{json_error, ApiState};
 use super::auth::Tenant;
 use super::error::ApiError;
 use super::queue::Claim;
-use super::store::{now_rfc3339, InputTable, Store};
-use super::store::{JobState, NewJob};
+use super::store::{now_rfc3339, InputTable, JobState, NewJob, Store};
 use super::uploads::{off_thread, require_owned, uploads};
 use super::worker::Outcome;
 use super::Shared;
@@ -499,9 +498,11 @@ pub async fn get_response_job(
     Tenant(tenant): Tenant,
     Path(id): Path<String>,
 ) -> Result<Json<serde_json::Value>, ApiError> {
-    let job = super::api::find(&state, &id, &tenant)
-        .await
-        .ok()
+    let job = state
+        .shared
+        .store
+        .job_of(&id, &tenant)
+        .await?
         .filter(|j| j.kind == "deck_response")
         .ok_or_else(|| ApiError::NotFound(format!("no deck-response job {id}")))?;
     if job.state != JobState::Succeeded {

@@ -142,17 +142,14 @@ pub async fn run(settings: Settings) -> Result<(), String> {
             );
         }
     }
-    match embedded::ensure(&store).await {
-        Ok(_) => {}
-        Err(e) => {
-            tracing::warn!(error = %e, "the embedded default viaduct could not be stored; jobs on the field \"viaduct\" will fail")
-        }
-    }
     if !(settings.lease_s >= 0.5 && settings.lease_s.is_finite()) {
         return Err(format!(
             "--lease-s {}: give at least 0.5 s (default 30)",
             settings.lease_s
         ));
+    }
+    if let Err(e) = embedded::ensure(&store).await {
+        tracing::warn!(error = %e, "the embedded default viaduct could not be stored; jobs on the field \"viaduct\" will fail");
     }
     let identity = worker::WorkerIdentity::new(
         (settings.lease_s * 1000.0) as i64,
