@@ -106,7 +106,7 @@ fn wait_for_runs(db: &Db, id: &str, runs: i64) {
 
 /// Every run of the study through the API, paged: each index 0..500 exactly once, and
 /// the stored rows agree.
-fn assert_every_run_once(c: &Client, api: &Server, db: &Db, id: &str) -> Vec<Value> {
+fn assert_every_run_once(c: &Client, api: &Server, db: &Db, id: &str, shards: i64) -> Vec<Value> {
     let mut runs = Vec::new();
     let mut after = -1;
     loop {
@@ -139,8 +139,8 @@ fn assert_every_run_once(c: &Client, api: &Server, db: &Db, id: &str) -> Vec<Val
         study["runs_done"], 500,
         "progress counts each run once: {study}"
     );
-    assert_eq!(study["shards"]["total"], 25);
-    assert_eq!(study["shards"]["done"], 25);
+    assert_eq!(study["shards"]["total"], shards);
+    assert_eq!(study["shards"]["done"], shards);
     runs
 }
 
@@ -173,7 +173,10 @@ fn one_api_and_three_workers_complete_a_500_run_study_through_a_worker_kill() {
     let Some(db) = Db::new(Backend::Postgres) else {
         return;
     };
-    let api = Server::start(&db, API);
+    // Shards of 100 runs (about a second each): the shard whose holder is found by the
+    // query below is still running when the kill lands (20-run shards could end in
+    // between, and then nothing was killed mid-shard).
+    let api = Server::start(&db, &["--role", "api", "--shard-runs", "100"]);
     let mut workers: Vec<Option<Server>> =
         (0..3).map(|_| Some(Server::start(&db, WORKER))).collect();
     let c = client();
@@ -198,7 +201,7 @@ fn one_api_and_three_workers_complete_a_500_run_study_through_a_worker_kill() {
     victim.take().unwrap().kill();
 
     wait_in_db(&db, &id, "succeeded", Duration::from_secs(120));
-    let runs = assert_every_run_once(&c, &api, &db, &id);
+    let runs = assert_every_run_once(&c, &api, &db, &id, 5);
     // The killed worker's shard was started again and finished by another worker.
     let (attempts, state, by) = query::<(i64, String, String)>(
         &db,
@@ -243,7 +246,7 @@ fn workers_carry_on_without_the_api_and_everything_survives_a_restart() {
 
     // A new API reads it; a second study is cut off mid-way by killing every process.
     let api = Server::start(&db, API);
-    let before = assert_every_run_once(&c, &api, &db, &first);
+    let before = assert_every_run_once(&c, &api, &db, &first, 25);
     let second = submit_study(&c, &api, &study_500());
     wait_for_runs(&db, &second, 60);
     for s in [api, w1, w2] {
@@ -257,9 +260,9 @@ fn workers_carry_on_without_the_api_and_everything_survives_a_restart() {
     let api = Server::start(&db, API);
     let _w1 = Server::start(&db, WORKER);
     let _w2 = Server::start(&db, WORKER);
-    assert_eq!(assert_every_run_once(&c, &api, &db, &first), before);
+    assert_eq!(assert_every_run_once(&c, &api, &db, &first, 25), before);
     wait_in_db(&db, &second, "succeeded", Duration::from_secs(120));
-    let runs = assert_every_run_once(&c, &api, &db, &second);
+    let runs = assert_every_run_once(&c, &api, &db, &second, 25);
     assert_run_matches_library(&runs[321]);
 }
 
