@@ -962,8 +962,12 @@ fn sigterm_lets_running_jobs_finish_within_the_grace_period(backend: Backend) {
         waiting["id"].as_str().unwrap(),
     );
     wait_for(&c, &s, running, "running", Duration::from_secs(10));
-    let (took, clean) = s.terminate();
-    assert!(clean, "a clean exit after SIGTERM");
+    let (took, exit) = s.terminate();
+    assert!(
+        exit.success(),
+        "a clean exit after SIGTERM, not {exit}; the server said:\n{}",
+        db.server_log()
+    );
     let s = Server::start(&db, &["--workers", "1"]);
     let first = get_json(&c, &s, format!("/v1/simulations/{running}"));
     assert_eq!(
@@ -988,8 +992,12 @@ fn sigterm_requeues_jobs_still_running_after_the_grace_period(backend: Backend) 
     let (_, job) = submit(&c, &s, &long_job(400));
     let id = job["id"].as_str().unwrap();
     wait_for(&c, &s, id, "running", Duration::from_secs(10));
-    let (took, clean) = s.terminate();
-    assert!(clean);
+    let (took, exit) = s.terminate();
+    assert!(
+        exit.success(),
+        "a clean exit after SIGTERM, not {exit}; the server said:\n{}",
+        db.server_log()
+    );
     assert!(
         took < Duration::from_secs(3),
         "interrupted at once, took {took:?}"

@@ -618,8 +618,10 @@ fn run(cli: Cli) -> Result<(), String> {
             } = args;
             let filter = tracing_subscriber::EnvFilter::try_from_default_env()
                 .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+            // Colours only on a terminal: not in the journal, a log file or a pipe.
             let logs = tracing_subscriber::fmt()
                 .with_env_filter(filter)
+                .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
                 .with_writer(std::io::stderr);
             if log_json {
                 logs.json().init();

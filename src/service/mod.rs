@@ -190,6 +190,10 @@ pub async fn run(settings: Settings) -> Result<(), String> {
     if let Some(url) = postgres_url {
         tokio::spawn(signals::listen(shared.clone(), url));
     }
+    // Before any job can start and before the address is announced: a SIGTERM sent by
+    // whoever read it (a test, systemd, Kubernetes) must find the graceful handler.
+    let shutdown =
+        shutdown_signal().map_err(|e| format!("cannot handle SIGTERM and Ctrl-C: {e}"))?;
     // Two stages of shutdown: `draining` stops the claiming of jobs, `interrupt` stops
     // the running ones (which are then queued again).
     let (draining_tx, draining) = watch::channel(false);
@@ -236,7 +240,7 @@ pub async fn run(settings: Settings) -> Result<(), String> {
             })
             .await
     });
-    shutdown_signal().await;
+    shutdown.await;
     let grace = std::time::Duration::from_secs(settings.shutdown_grace_s);
     tracing::info!(
         grace_s = settings.shutdown_grace_s,
@@ -281,23 +285,26 @@ pub async fn create_key(database: &Database, name: &str, tenant: &str) -> Result
         .map_err(|e| e.to_string())
 }
 
-async fn shutdown_signal() {
-    let ctrl_c = async {
-        let _ = tokio::signal::ctrl_c().await;
-    };
+/// Installs the handlers of SIGTERM and Ctrl-C (SIGINT) now, so that a signal from this
+/// moment on means a graceful shutdown rather than the default immediate exit; the future
+/// completes on the first of them.
+fn shutdown_signal() -> std::io::Result<impl std::future::Future<Output = ()>> {
     #[cfg(unix)]
-    let terminate = async {
-        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
-            Ok(mut s) => {
-                s.recv().await;
+    {
+        use tokio::signal::unix::{signal, SignalKind};
+        let mut terminate = signal(SignalKind::terminate())?;
+        let mut interrupt = signal(SignalKind::interrupt())?;
+        Ok(async move {
+            tokio::select! {
+                _ = terminate.recv() => {}
+                _ = interrupt.recv() => {}
             }
-            Err(_) => std::future::pending::<()>().await,
-        }
-    };
+        })
+    }
     #[cfg(not(unix))]
-    let terminate = std::future::pending::<()>();
-    tokio::select! {
-        _ = ctrl_c => {}
-        _ = terminate => {}
+    {
+        Ok(async {
+            let _ = tokio::signal::ctrl_c().await;
+        })
     }
 }

@@ -26,12 +26,18 @@ impl Server {
 
     /// Requiring API keys.
     pub fn start_with_keys(db: &Db, extra: &[&str]) -> Server {
+        // Every process of a test logs to one file, so a failure can show what it said.
+        let log = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(db.server_log_path())
+            .unwrap();
         let mut child = Command::new(env!("CARGO_BIN_EXE_quakedrive"))
             .args(["serve", "--listen", "127.0.0.1:0"])
             .args(db.args())
             .args(extra)
             .stdout(Stdio::piped())
-            .stderr(Stdio::null())
+            .stderr(log)
             .spawn()
             .expect("the binary starts");
         let mut line = String::new();
@@ -55,9 +61,9 @@ impl Server {
         let _ = self.child.wait();
     }
 
-    /// SIGTERM, then waits for the process to exit; returns how long that took and
-    /// whether it exited cleanly.
-    pub fn terminate(mut self) -> (Duration, bool) {
+    /// SIGTERM, then waits for the process to exit; returns how long that took and how
+    /// it exited.
+    pub fn terminate(mut self) -> (Duration, std::process::ExitStatus) {
         let asked = Instant::now();
         let sent = Command::new("kill")
             .args(["-TERM", &self.child.id().to_string()])
@@ -65,7 +71,7 @@ impl Server {
             .unwrap();
         assert!(sent.success());
         let status = self.child.wait().unwrap();
-        (asked.elapsed(), status.success())
+        (asked.elapsed(), status)
     }
 }
 
@@ -143,6 +149,15 @@ impl Db {
 
     pub fn path(&self) -> &Path {
         self.dir.path()
+    }
+
+    fn server_log_path(&self) -> std::path::PathBuf {
+        self.dir.path().join("server.log")
+    }
+
+    /// What the test's server processes wrote to stderr (their log), for failure messages.
+    pub fn server_log(&self) -> String {
+        std::fs::read_to_string(self.server_log_path()).unwrap_or_default()
     }
 
     /// The server's flags for this database.
