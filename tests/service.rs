@@ -2225,6 +2225,80 @@ fn a_deck_response_job_survives_a_crash(backend: Backend) {
     assert_eq!(answer["bridge_response"]["nodes"], 91);
 }
 
+fn a_deck_response_job_can_be_cancelled_queued_or_running(backend: Backend) {
+    let Some(db) = Db::new(backend) else { return };
+    let s = Server::start(&db, &["--workers", "1"]);
+    let c = client();
+    // A few seconds of computation (as in the crash test), so the second waits for it.
+    let body =
+        json!({"ground_motion": "example-viaduct-record", "duration_s": 120.0, "dt_s": 0.002});
+    let submit_response = || {
+        let r = c
+            .post(s.url("/v1/bridge-models/example-viaduct-modes/responses"))
+            .json(&body)
+            .send()
+            .unwrap();
+        assert_eq!(r.status().as_u16(), 202);
+        r.json::<Value>().unwrap()
+    };
+    let running = submit_response();
+    let queued = submit_response();
+    let (running, queued) = (
+        running["id"].as_str().unwrap().to_owned(),
+        queued["id"].as_str().unwrap().to_owned(),
+    );
+    wait_for(&c, &s, &running, "running", Duration::from_secs(20));
+    let cancel = |id: &str| {
+        c.post(s.url(&format!("/v1/response-jobs/{id}/cancel")))
+            .send()
+            .unwrap()
+    };
+    // The queued one ends at once and never runs.
+    let r = cancel(&queued);
+    assert_eq!(r.status().as_u16(), 202);
+    let answer: Value = r.json().unwrap();
+    assert_eq!(answer["state"], "cancelled", "{answer}");
+    assert_eq!(
+        answer["links"]["cancel"],
+        format!("/v1/response-jobs/{queued}/cancel")
+    );
+    // The running one ends when its computation does, and stores nothing.
+    assert_eq!(cancel(&running).status().as_u16(), 202);
+    let ended = wait_for(&c, &s, &running, "cancelled", Duration::from_secs(30));
+    assert_eq!(ended["attempts"], 1, "{ended}");
+    // Other kinds' ids and unknown ones are not deck-response jobs.
+    let (code, simulation) = submit(&c, &s, &long_job(1));
+    assert_eq!(code, 202);
+    let simulation = simulation["id"].as_str().unwrap().to_owned();
+    for id in [simulation.as_str(), "no-such-job"] {
+        let r = cancel(id);
+        assert_eq!(r.status().as_u16(), 404, "{id}");
+        assert!(r.text().unwrap().contains("no deck-response job"));
+    }
+    // A job that has ended cannot be cancelled.
+    let done = model_response(
+        &c,
+        &s,
+        "example-viaduct-modes",
+        &json!({"ground_motion": "example-viaduct-record", "duration_s": 1.0}),
+    );
+    let r = cancel(done["job"]["id"].as_str().unwrap());
+    assert_eq!(r.status().as_u16(), 409);
+    // The one worker ran that job after the cancelled computation had ended: what the
+    // cancelled job left is final now.
+    let job = get_json(&c, &s, format!("/v1/response-jobs/{queued}"));
+    assert_eq!(job["job"]["attempts"], 0, "{job}");
+    for id in [&running, &queued] {
+        let r = c
+            .get(s.url(&format!("/v1/bridge-responses/{id}")))
+            .send()
+            .unwrap();
+        assert_eq!(r.status().as_u16(), 404, "no response stored for {id}");
+        let job = get_json(&c, &s, format!("/v1/response-jobs/{id}"));
+        assert_eq!(job["job"]["state"], "cancelled", "{job}");
+    }
+}
+
 on_both_backends!(
     a_simulation_goes_from_submission_to_result,
     bridge_models_give_deck_responses_without_an_fe_program,
@@ -2250,4 +2324,5 @@ on_both_backends!(
     studies_scale_to_target_pgas_fit_fragility_and_cancel,
     the_embedded_default_viaduct_runs_out_of_the_box,
     a_deck_response_job_survives_a_crash,
+    a_deck_response_job_can_be_cancelled_queued_or_running,
 );

@@ -123,6 +123,7 @@ fn json_routes() -> OpenApiRouter<ApiState> {
         .routes(routes!(uploads::create_synthetic_ground_motion))
         .routes(routes!(bridge_models::compute_response))
         .routes(routes!(bridge_models::get_response_job))
+        .routes(routes!(bridge_models::cancel_response_job))
         .routes(routes!(vehicles::list_vehicles, vehicles::create_vehicle))
         .routes(routes!(vehicles::get_vehicle, vehicles::delete_vehicle))
         .routes(routes!(studies::submit_study))
@@ -269,6 +270,7 @@ pub(super) fn job_out(job: Job) -> JobOut {
         json!({
             "self": format!("/v1/response-jobs/{id}"),
             "bridge_response": format!("/v1/bridge-responses/{id}"),
+            "cancel": format!("/v1/response-jobs/{id}/cancel"),
         })
     } else {
         json!({
@@ -487,7 +489,7 @@ async fn cancel(
     cancel_job(&state, job).await
 }
 
-/// Asks a simulation or a study to stop (409 once it has ended).
+/// Asks a job (simulation, study, deck response) to stop (409 once it has ended).
 pub(super) async fn cancel_job(state: &ApiState, job: Job) -> Result<Response, ApiError> {
     let (id, what) = (job.id.as_str(), job.kind.as_str());
     if matches!(job.state, JobState::Succeeded | JobState::Failed) {

@@ -5,6 +5,7 @@
 //! ([`crate::modal`]) and stores it as a bridge response, exactly like an uploaded one.
 //! No FE program involved.
 
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
 use axum::extract::{Path, Query, Request, State};
@@ -388,7 +389,18 @@ struct ResponseJob {
 
 /// Runs a deck-response job: computes the response and stores it under the job's id
 /// (so that a second attempt after a crash finds it instead of storing another).
-pub(super) async fn run_response_job(shared: &Arc<Shared>, claim: &Claim) -> Outcome {
+///
+/// The computation is one call of the pure library (at most a few seconds: responses are
+/// capped at 3e7 values), so `stop` (a cancellation or the end of the shutdown grace
+/// period) is looked at before it and before the response is stored, not inside it.
+pub(super) async fn run_response_job(
+    shared: &Arc<Shared>,
+    claim: &Claim,
+    stop: &AtomicBool,
+) -> Outcome {
+    if stop.load(Ordering::SeqCst) {
+        return Outcome::Stopped;
+    }
     let job_id = claim.job.id.clone();
     let job: ResponseJob = match serde_json::from_str(&claim.job.request) {
         Ok(j) => j,
@@ -444,6 +456,9 @@ pub(super) async fn run_response_job(shared: &Arc<Shared>, claim: &Claim) -> Out
             stored_response(&recording, &ground, &model_id, &file, &options)
         })
         .await;
+    if stop.load(Ordering::SeqCst) {
+        return Outcome::Stopped;
+    }
     let (deck, source) = match computed {
         Some(Ok(done)) => done,
         Some(Err(e)) => return Outcome::Failed(e),
@@ -498,13 +513,7 @@ pub async fn get_response_job(
     Tenant(tenant): Tenant,
     Path(id): Path<String>,
 ) -> Result<Json<serde_json::Value>, ApiError> {
-    let job = state
-        .shared
-        .store
-        .job_of(&id, &tenant)
-        .await?
-        .filter(|j| j.kind == "deck_response")
-        .ok_or_else(|| ApiError::NotFound(format!("no deck-response job {id}")))?;
+    let job = response_job(&state, &id, &tenant).await?;
     if job.state != JobState::Succeeded {
         return Ok(Json(json!({"job": super::api::job_out(job)})));
     }
@@ -523,6 +532,37 @@ pub async fn get_response_job(
         json!({"job": super::api::job_out(job), "bridge_response": response,
                    "notes": summary["notes"]}),
     ))
+}
+
+/// `POST /v1/response-jobs/{id}/cancel`: stops a deck-response job.
+#[utoipa::path(post, path = "/v1/response-jobs/{id}/cancel", tag = "bridges",
+    params(("id" = String, Path, description = "The job's id")),
+    responses(
+        (status = 202, description = "Cancellation asked; the job as it is now. A queued job is cancelled at once; a running one when its computation ends (a few seconds at most), and its response is not stored", body = super::api::JobOut),
+        (status = 404, description = "No such deck-response job (or another tenant's)", body = super::openapi::Problem, content_type = "application/problem+json"),
+        (status = 409, description = "The job has already ended", body = super::openapi::Problem, content_type = "application/problem+json"),
+    ))]
+pub async fn cancel_response_job(
+    State(state): State<ApiState>,
+    Tenant(tenant): Tenant,
+    Path(id): Path<String>,
+) -> Result<Response, ApiError> {
+    let job = response_job(&state, &id, &tenant).await?;
+    super::api::cancel_job(&state, job).await
+}
+
+async fn response_job(
+    state: &ApiState,
+    id: &str,
+    tenant: &str,
+) -> Result<super::store::Job, ApiError> {
+    state
+        .shared
+        .store
+        .job_of(id, tenant)
+        .await?
+        .filter(|j| j.kind == "deck_response")
+        .ok_or_else(|| ApiError::NotFound(format!("no deck-response job {id}")))
 }
 
 /// A modal model from JSON, or `{"viaduct": SPEC}`: a viaduct the built-in FE model

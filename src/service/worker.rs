@@ -321,7 +321,7 @@ async fn run_shard(shared: &Arc<Shared>, claim: Claim, interrupt: &watch::Receiv
     let _ = shared.changes.send(id.clone());
     let outcome = match claim.job.kind.as_str() {
         "study" => super::studies::run_shard(shared, &claim, &stop).await,
-        "deck_response" => super::bridge_models::run_response_job(shared, &claim).await,
+        "deck_response" => super::bridge_models::run_response_job(shared, &claim, &stop).await,
         _ => run_simulation(shared, &claim, &stop).await,
     };
     let (store, worker) = (&shared.store, shared.identity.id.as_str());
