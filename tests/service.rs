@@ -2170,6 +2170,17 @@ fn the_embedded_default_viaduct_runs_out_of_the_box(backend: Backend) {
     assert_eq!(r.status().as_u16(), 400);
     let text = r.text().unwrap();
     assert!(text.contains("rigid body (X"), "{text}");
+    // A span of a billion kilometres is refused at once, not meshed (memory) or solved.
+    let mut wrong = spec.clone();
+    wrong["viaduct"]["spans_m"][1] = json!(1e12);
+    let r = c
+        .post(s.url("/v1/bridge-models"))
+        .json(&wrong)
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 400);
+    let text = r.text().unwrap();
+    assert!(text.contains("deck nodes at 5 m: at most 600"), "{text}");
     let r = c
         .post(s.url("/v1/bridge-models"))
         .header("content-type", "application/json")

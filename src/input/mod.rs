@@ -10,6 +10,8 @@ pub mod assemble;
 pub mod axes;
 pub mod bridge;
 pub mod describe;
+#[cfg(test)]
+pub(crate) mod fuzz;
 pub mod modal;
 pub mod modal_report;
 pub mod motion;

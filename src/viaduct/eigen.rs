@@ -32,6 +32,14 @@ pub(super) fn solve(plane: &Plane) -> Result<(Vec<PlaneMode>, usize), ViaductErr
     if massed.is_empty() {
         return Ok((Vec::new(), 0));
     }
+    if plane
+        .stiffness
+        .iter()
+        .chain(&plane.mass)
+        .any(|x| !x.is_finite())
+    {
+        return Err(overflow(plane));
+    }
     let k = &plane.stiffness;
     let block = |rows: &[usize], cols: &[usize]| {
         DMatrix::from_fn(rows.len(), cols.len(), |r, c| k[(rows[r], cols[c])])
@@ -54,8 +62,14 @@ pub(super) fn solve(plane: &Plane) -> Result<(Vec<PlaneMode>, usize), ViaductErr
     let a = DMatrix::from_fn(massed.len(), massed.len(), |r, c| {
         0.5 * (condensed[(r, c)] + condensed[(c, r)]) * scale[r] * scale[c]
     });
+    if a.iter().any(|x| !x.is_finite()) {
+        return Err(overflow(plane));
+    }
     let eigen = SymmetricEigen::new(a);
     let largest = eigen.eigenvalues.amax();
+    if !largest.is_finite() {
+        return Err(overflow(plane));
+    }
     let nodes = plane.mass.len() / 3;
     let mut modes = Vec::with_capacity(massed.len());
     for (i, &lambda) in eigen.eigenvalues.iter().enumerate() {
@@ -114,6 +128,19 @@ fn rigid(plane: &Plane, motion: &str) -> ViaductError {
         format!(
             "the supports leave the deck free to move as a rigid body ({motion}, {} problem): \
              hold it at one support at least (pinned, fixed, a column, or a spring in that direction)",
+            plane.name
+        ),
+    )
+}
+
+/// Numbers so large or small that the matrices leave f64 (E of 1e308, a mass of 1e-300
+/// kg/m): almost always values in the wrong units.
+fn overflow(plane: &Plane) -> ViaductError {
+    invalid(
+        "section",
+        format!(
+            "the {} stiffness or mass-scaled stiffness is not a finite number (overflow): give \
+             section, mass_kg_m, lengths and stiffnesses in SI units (Pa, m², m⁴, kg/m, m, N/m)",
             plane.name
         ),
     )

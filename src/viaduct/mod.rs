@@ -184,12 +184,26 @@ pub struct Viaduct {
 
 /// The deck node chainages: each span cut into `max(4, ceil(L / spacing))` equal elements.
 /// Also the node index of every support line.
+/// Elements of a span: the spacing or finer, at least four.
+fn span_elements(span_m: f64, spacing_m: f64) -> usize {
+    // `as` saturates: a span of 1e300 m counts usize::MAX elements, not a wrapped number.
+    ((span_m / spacing_m).ceil() as usize).max(4)
+}
+
+/// Deck nodes the mesh will have, counted without building it (a span of 1e12 m must be
+/// refused, not meshed).
+fn node_count(spec: &ViaductSpec) -> usize {
+    spec.spans_m.iter().fold(1_usize, |n, &span| {
+        n.saturating_add(span_elements(span, spec.node_spacing_m))
+    })
+}
+
 fn mesh(spec: &ViaductSpec) -> (Vec<f64>, Vec<usize>) {
     let mut chainage = vec![0.0];
     let mut support_nodes = vec![0];
     let mut start = 0.0;
     for &span in &spec.spans_m {
-        let elements = ((span / spec.node_spacing_m).ceil() as usize).max(4);
+        let elements = span_elements(span, spec.node_spacing_m);
         for k in 1..=elements {
             chainage.push(start + span * k as f64 / elements as f64);
         }
@@ -304,12 +318,17 @@ impl ViaductSpec {
                 Support::Pinned | Support::Roller | Support::Fixed => {}
             }
         }
-        let nodes = mesh(self).0.len();
+        let nodes = node_count(self);
         if nodes > MAX_NODES {
             return Err(invalid(
                 "node_spacing_m",
                 format!(
-                    "{nodes} deck nodes at {} m: at most {MAX_NODES}; give a larger spacing",
+                    "{} deck nodes at {} m: at most {MAX_NODES}; give a larger spacing",
+                    if nodes == usize::MAX {
+                        "too many".to_owned()
+                    } else {
+                        nodes.to_string()
+                    },
                     self.node_spacing_m
                 ),
             ));

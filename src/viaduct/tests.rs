@@ -245,3 +245,122 @@ fn the_spec_reads_from_json_with_tagged_supports() {
     let wrong = text.replace("\"height_m\"", "\"heigth_m\"");
     assert!(serde_json::from_str::<ViaductSpec>(&wrong).is_err());
 }
+
+#[test]
+fn values_in_wrong_units_are_named_not_taken_for_a_free_deck() {
+    let base = || spec(vec![30.0, 30.0], vec![Support::Pinned; 3], 10.0);
+    let overflow = |s: ViaductSpec| build(&s).err().map(|e| e.to_string()).unwrap_or_default();
+    let mut s = base();
+    s.section.e_pa = 1e308;
+    assert!(overflow(s).contains("not a finite number"));
+    let mut s = base();
+    s.mass_kg_m = 1e-300;
+    assert!(overflow(s).contains("not a finite number"));
+    let mut s = base();
+    s.spans_m = vec![1e-100, 1e-100];
+    s.node_spacing_m = 1e-100;
+    assert!(overflow(s).contains("not a finite number"));
+    // A span of a billion kilometres is refused by counting, not by meshing it.
+    let mut s = base();
+    s.spans_m = vec![1e12, 1e300];
+    let e = overflow(s);
+    assert!(e.contains("deck nodes at 10 m: at most 600"), "{e}");
+}
+
+#[test]
+fn random_extreme_specs_end_in_an_answer() {
+    // On a thread with a deadline: a spec must never hang the eigen-solution or
+    // exhaust memory, it must end in modes or in an error.
+    let (done, finished) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let mut rng = crate::input::fuzz::XorShift(0xA076_1D64_78BD_642F);
+        const VALUES: [f64; 12] = [
+            30.0,
+            3.0e10,
+            1.5e4,
+            1.0,
+            0.0,
+            -1.0,
+            1e-9,
+            1e-300,
+            1e300,
+            f64::NAN,
+            f64::INFINITY,
+            7.0,
+        ];
+        let mut pick = |rng: &mut crate::input::fuzz::XorShift, typical: f64| {
+            if rng.below(16) == 0 {
+                VALUES[rng.below(VALUES.len())]
+            } else {
+                typical
+            }
+        };
+        let (mut built, mut refused) = (0, 0);
+        for _ in 0..400 {
+            let spans = 1 + rng.below(3);
+            let support = |rng: &mut crate::input::fuzz::XorShift,
+                           pick: &mut dyn FnMut(&mut crate::input::fuzz::XorShift, f64) -> f64| {
+                match rng.below(5) {
+                    0 => Support::Pinned,
+                    1 => Support::Roller,
+                    2 => Support::Fixed,
+                    3 => Support::Springs {
+                        k_n_m: [pick(rng, 1e9), pick(rng, 1e9), pick(rng, 1e9)],
+                        k_rot_n_m_rad: [pick(rng, 0.0), pick(rng, 0.0), pick(rng, 0.0)],
+                    },
+                    _ => Support::Column(Column {
+                        height_m: pick(rng, 20.0),
+                        e_pa: pick(rng, 3e10),
+                        g_pa: pick(rng, 1.25e10),
+                        a_m2: pick(rng, 9.0),
+                        i_x_m4: pick(rng, 6.75),
+                        i_y_m4: pick(rng, 6.75),
+                        j_m4: pick(rng, 11.4),
+                        mass_kg_m: pick(rng, 22_500.0),
+                    }),
+                }
+            };
+            let supports = (0..spans + usize::from(rng.below(10) != 0))
+                .map(|_| support(&mut rng, &mut pick))
+                .collect();
+            let s = ViaductSpec {
+                spans_m: (0..spans).map(|_| pick(&mut rng, 30.0)).collect(),
+                section: Section {
+                    e_pa: pick(&mut rng, 3e10),
+                    g_pa: pick(&mut rng, 1.25e10),
+                    a_m2: pick(&mut rng, 6.0),
+                    i_y_m4: pick(&mut rng, 4.0),
+                    i_z_m4: pick(&mut rng, 30.0),
+                    j_m4: pick(&mut rng, 8.0),
+                },
+                mass_kg_m: pick(&mut rng, 15_000.0),
+                torsional_inertia_kg_m: if rng.below(4) == 0 {
+                    Some(pick(&mut rng, 1e5))
+                } else {
+                    None
+                },
+                supports,
+                node_spacing_m: pick(&mut rng, 10.0),
+                damping_ratio: pick(&mut rng, 0.05),
+                max_frequency_hz: pick(&mut rng, 50.0),
+                max_modes: None,
+            };
+            match build(&s) {
+                Ok(v) => {
+                    built += 1;
+                    assert!(v.model.validate().is_ok(), "{s:?}");
+                }
+                Err(_) => refused += 1,
+            }
+        }
+        let _ = done.send((built, refused));
+    });
+    let (built, refused) = finished
+        .recv_timeout(std::time::Duration::from_secs(120))
+        .expect("400 random viaduct specs ended within 120 s");
+    // Both outcomes occur: the generator is neither all valid nor all broken.
+    assert!(
+        built > 10 && refused > 10,
+        "built {built}, refused {refused}"
+    );
+}

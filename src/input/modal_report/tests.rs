@@ -235,3 +235,46 @@ fn broken_reports_are_named() {
     .to_string();
     assert!(e.contains("no shape of mode"), "{e}");
 }
+
+#[test]
+fn reports_cut_short_or_garbled_never_panic() {
+    use crate::input::fuzz::{variants, XorShift};
+    let v = viaduct();
+    let (report, shapes) = opensees_files(
+        &v.model,
+        v.report.total_mass_kg,
+        v.report.moving_mass_kg,
+        true,
+    );
+    let read = |report: &str, shapes: &str, damping: ModalDamping| {
+        read_modal_report(
+            report,
+            "ModalReport.txt",
+            shapes,
+            "shapes.csv",
+            v.model.nodes.clone(),
+            damping,
+        )
+    };
+    assert!(read(&report, &shapes, ModalDamping::Ratio(0.02)).is_ok());
+    let mut rng = XorShift(0xD1B5_4A32_D192_ED03);
+    for bad in variants(&report, 200, &mut rng) {
+        let _ = is_modal_report(&bad);
+        let _ = read(&bad, &shapes, ModalDamping::Ratio(0.02));
+    }
+    for bad in variants(&shapes, 60, &mut rng) {
+        let _ = read(&report, &bad, ModalDamping::Rayleigh { a0: 0.1, a1: 0.001 });
+    }
+    for damping in [
+        ModalDamping::Ratio(f64::NAN),
+        ModalDamping::Ratio(-1.0),
+        ModalDamping::Ratio(1.0),
+        ModalDamping::Rayleigh {
+            a0: f64::INFINITY,
+            a1: 0.0,
+        },
+        ModalDamping::Rayleigh { a0: -1.0, a1: -1.0 },
+    ] {
+        assert!(read(&report, &shapes, damping).is_err(), "{damping:?}");
+    }
+}

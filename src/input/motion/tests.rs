@@ -5,6 +5,7 @@
 use std::path::PathBuf;
 
 use super::*;
+use crate::input::fuzz::{mutate, XorShift};
 use crate::input::{AccelUnits, MotionFormat, ReadOptions, G_M_S2};
 
 /// The shared data folder beside the repository, when this checkout has one.
@@ -647,22 +648,6 @@ fn forced_format_mismatch_explains() {
     assert!(e.contains("Sampling Freq"), "{e}");
 }
 
-/// A small deterministic generator: the fuzz must be reproducible.
-struct XorShift(u64);
-
-impl XorShift {
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        self.0
-    }
-
-    fn below(&mut self, n: usize) -> usize {
-        (self.next() % n.max(1) as u64) as usize
-    }
-}
-
 const ALL_FORMATS: [MotionFormat; 7] = [
     MotionFormat::PeerAt2,
     MotionFormat::Knet,
@@ -693,9 +678,6 @@ fn read_every_way(bytes: &[u8], forced: bool) {
         }
     }
 }
-
-/// Bytes that matter to the parsers, for mutations.
-const INTERESTING: &[u8] = b"0123456789.-+eEdD \t\n\r,;#%:=()[]{}\"NaNinf\x1a\xff\xfe\xef";
 
 #[test]
 fn no_panic_on_truncated_garbled_or_random_input() {
@@ -744,19 +726,6 @@ fn fuzz_prefixes(bytes: &[u8]) {
 /// The top of a real file with random bytes replaced, inserted or removed.
 fn fuzz_mutations(head: &[u8], rng: &mut XorShift) {
     for _ in 0..12 {
-        let mut bytes = head.to_vec();
-        for _ in 0..1 + rng.below(8) {
-            let at = rng.below(bytes.len());
-            let b = INTERESTING[rng.below(INTERESTING.len())];
-            match rng.below(3) {
-                0 if !bytes.is_empty() => bytes[at] = b,
-                1 => bytes.insert(at.min(bytes.len()), b),
-                _ if !bytes.is_empty() => {
-                    bytes.remove(at);
-                }
-                _ => {}
-            }
-        }
-        read_every_way(&bytes, true);
+        read_every_way(&mutate(head, rng), true);
     }
 }
