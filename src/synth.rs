@@ -267,10 +267,12 @@ const MATCH_ITERATIONS: usize = 40;
 ///
 /// [`SynthError`] naming the field out of range.
 pub fn synthesize(spec: &SyntheticSpec) -> Result<SyntheticMotion, SynthError> {
-    if !(spec.dt_s.is_finite() && spec.dt_s > 0.0 && spec.dt_s <= 0.05) {
+    // At least 1 ms (records are sampled at 100-200 Hz): 600 s are then 6e5 samples,
+    // where 1e-9 s would ask for 6e11.
+    if !(spec.dt_s.is_finite() && (0.001..=0.05).contains(&spec.dt_s)) {
         return Err(invalid(
             "dt_s",
-            format!("{}: give 0 < dt_s <= 0.05 s", spec.dt_s),
+            format!("{}: give 0.001 <= dt_s <= 0.05 s", spec.dt_s),
         ));
     }
     if !(spec.duration_s.is_finite() && spec.duration_s >= 1.0 && spec.duration_s <= 600.0) {
@@ -645,5 +647,11 @@ mod tests {
             decay_start_s: 40.0,
         };
         assert_eq!(synthesize(&s).unwrap_err().field, "envelope");
+        // Steps too fine to hold are refused, not allocated (1e-9 s: 6e11 samples).
+        for dt_s in [1e-9, 1e-300, 0.0, 0.06, f64::NAN] {
+            let mut s = spec(KT);
+            s.dt_s = dt_s;
+            assert_eq!(synthesize(&s).unwrap_err().field, "dt_s", "{dt_s}");
+        }
     }
 }

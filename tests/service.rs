@@ -1596,6 +1596,37 @@ fn bridge_models_give_deck_responses_without_an_fe_program(backend: Backend) {
         .unwrap();
     assert_eq!(r.status().as_u16(), 400);
     assert!(r.text().unwrap().contains("spec.filter.f_g_hz"));
+    // Few nodes but many modes, long and fine: the modal working memory (1e6 steps x 60
+    // modes) is refused at submission, though the response itself (1.5e7 values) is not.
+    let mut many = model.clone();
+    many["modes"] = (0..60)
+        .map(|k| {
+            json!({"period_s": 0.8 / (k + 1) as f64, "damping_ratio": 0.02,
+                        "participation": [0.0, 10.0, 0.0],
+                        "shape": [vec![0.0; 5], shape(1.0), vec![0.0; 5]]})
+        })
+        .collect();
+    let r = c
+        .post(s.url("/v1/bridge-models?name=many-modes"))
+        .json(&many)
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 201, "{}", r.text().unwrap());
+    let many_id = r.json::<Value>().unwrap()["bridge_model"]["id"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    let r = c
+        .post(s.url(&format!("/v1/bridge-models/{many_id}/responses")))
+        .json(&json!({"ground_motion": gm, "duration_s": 100.0, "dt_s": 1e-4}))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 400);
+    let text = r.text().unwrap();
+    assert!(
+        text.contains("modes: duration_s / dt_s x 60 modes is more than 50000000 modal values"),
+        "{text}"
+    );
 
     // The CSV layout, as multipart parts.
     let modes = "mode,period_s,damping_ratio,gamma_x,gamma_y,gamma_z\n1,0.8,0.02,0,600,0\n";

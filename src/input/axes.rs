@@ -256,7 +256,7 @@ impl AxisMap {
             .iter()
             .map(|(_, c, _)| c.dt_s * (c.accel_m_s2.len().saturating_sub(1)) as f64)
             .fold(0.0, f64::max);
-        let n = (duration / dt).round() as usize + 1;
+        let n = resampled_len(duration, dt).map_err(|e| InputError::in_file(file, e))?;
         let mut axes = [vec![0.0; n], vec![0.0; n], vec![0.0; n]];
         let mut labels: [Option<String>; 3] = [None, None, None];
         for (axis, component, factor) in chosen {
@@ -305,6 +305,24 @@ impl AxisMap {
                 sources: labels,
                 notes,
             },
+        ))
+    }
+}
+
+/// The most samples a component may have once resampled to the finest interval of the
+/// components used together: 10⁷ (80 MB an axis; 28 hours at 0.01 s).
+pub const MAX_RESAMPLED: usize = 10_000_000;
+
+/// Samples of `duration` s every `dt` s (both ends), refused beyond [`MAX_RESAMPLED`]:
+/// components of 0.01 s and 1e-12 s together would otherwise ask for 10¹⁴.
+pub(crate) fn resampled_len(duration: f64, dt: f64) -> Result<usize, String> {
+    let n = (duration / dt).round() + 1.0;
+    if n.is_finite() && n <= MAX_RESAMPLED as f64 {
+        Ok(n as usize)
+    } else {
+        Err(format!(
+            "{duration:.3} s resampled to the finest sample interval, {dt:e} s, is {n:.3e} samples, \
+             more than {MAX_RESAMPLED}: check the components' sample intervals (seconds)"
         ))
     }
 }
@@ -396,6 +414,29 @@ mod tests {
         assert_eq!(g.component(1), &[0.0, 1.0, 2.0, 3.0, 4.0]);
         assert_eq!(g.component(2), &[1.0, 1.0, 0.0, 0.0, 0.0]);
         assert_eq!(m.notes.len(), 2, "{:?}", m.notes);
+    }
+
+    #[test]
+    fn intervals_that_would_resample_to_billions_of_samples_are_refused() {
+        let samples = vec![0.1; 10_000];
+        let comps = [
+            component("NS", 0.01, &samples),
+            component("UD", 1e-12, &[1.0, 1.0]),
+        ];
+        let map: AxisMap = "Y=NS,Z=UD".parse().unwrap();
+        let e = map.apply(&comps, "r.json").unwrap_err().to_string();
+        assert!(e.starts_with("r.json: "), "{e}");
+        assert!(
+            e.contains("99.990 s resampled to the finest sample interval, 1e-12 s, is 9.999e13 samples, more than 10000000"),
+            "{e}"
+        );
+        // Just inside the limit it resamples.
+        let comps = [
+            component("NS", 0.01, &samples),
+            component("UD", 1e-5, &[1.0, 1.0]),
+        ];
+        let (g, _) = map.apply(&comps, "r.json").unwrap();
+        assert_eq!(g.component(1).len(), 9_999_001);
     }
 
     #[test]

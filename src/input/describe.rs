@@ -3,7 +3,7 @@
 
 use serde::Serialize;
 
-use crate::input::axes::{describe, resample, Selector};
+use crate::input::axes::{describe, resample, resampled_len, Selector};
 use crate::input::{Component, MotionFormat, Record};
 use crate::measures::{
     log_spaced_periods_s, record_measures_with, ComponentInput, MeasureOptions, RecordMeasures,
@@ -112,7 +112,7 @@ pub fn measure(
         .iter()
         .map(|c| c.dt_s * (c.accel_m_s2.len().saturating_sub(1)) as f64)
         .fold(0.0, f64::max);
-    let n = (duration / dt).round() as usize + 1;
+    let n = resampled_len(duration, dt)?;
     let series: Vec<Vec<f64>> = chosen
         .iter()
         .map(|c| {

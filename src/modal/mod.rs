@@ -18,7 +18,7 @@
 
 mod response;
 
-pub use response::{deck_response, Integrator, ModalOptions};
+pub use response::{deck_response, Integrator, ModalOptions, MAX_MODAL_VALUES};
 
 use serde::{Deserialize, Serialize};
 

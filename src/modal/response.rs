@@ -55,6 +55,11 @@ fn ground_at(series: &[f64], dt_s: f64, t: f64) -> f64 {
     series[i] * (1.0 - f) + series[i + 1] * f
 }
 
+/// The most modal accelerations (steps x modes) one computation holds: 400 MB, 35 times
+/// the paper's bridge (3 601 steps x 400 modes) and what keeps a request for a long, fine
+/// response with many modes from exhausting memory.
+pub const MAX_MODAL_VALUES: usize = 50_000_000;
+
 /// The absolute accelerations of `model`'s deck nodes under the uniform ground motion
 /// `ground` (X, Y, Z [m/s²], sampled every `ground_dt_s` from t = 0), as a deck response
 /// like an uploaded one (from t = 0, every `options.dt_s`).
@@ -63,7 +68,8 @@ fn ground_at(series: &[f64], dt_s: f64, t: f64) -> f64 {
 ///
 /// [`ModalError::Invalid`] for an invalid model (see [`ModalModel::validate`]), ground
 /// components of different lengths or with a non-finite sample, a non-positive time
-/// step or duration, or more than 10⁸ values asked for.
+/// step or duration, more than [`MAX_MODAL_VALUES`] modal values (steps x modes) or more
+/// than 10⁸ output values (steps x nodes x 3) asked for.
 pub fn deck_response(
     model: &ModalModel,
     ground_dt_s: f64,
@@ -108,7 +114,8 @@ pub fn deck_response(
             format!("{duration}: give a positive duration"),
         ));
     }
-    let steps = (duration / dt + 1e-9).floor() as usize + 1;
+    // `as` saturates; the + 1 must too (a step of 1e-300 s is refused below, not wrapped to 0).
+    let steps = ((duration / dt + 1e-9).floor() as usize).saturating_add(1);
     let n_nodes = model.nodes.len();
     let n_modes = options
         .modes
@@ -116,6 +123,12 @@ pub fn deck_response(
         .min(model.modes.len());
     if n_modes == 0 {
         return Err(invalid("modes", "use at least one mode"));
+    }
+    if steps.saturating_mul(n_modes) > MAX_MODAL_VALUES {
+        return Err(invalid(
+            "modes",
+            format!("{steps} steps x {n_modes} modes is more than {MAX_MODAL_VALUES} modal values (the working memory): use fewer modes, a shorter response or a coarser dt_s"),
+        ));
     }
     if steps.saturating_mul(n_nodes).saturating_mul(3) > 100_000_000 {
         return Err(invalid(
@@ -370,6 +383,34 @@ mod tests {
             .iter()
             .chain(&modal.accel_m_s2[2])
             .all(|a| *a == 0.0));
+    }
+
+    /// Requests that would exhaust memory are refused before anything is allocated:
+    /// modal values (steps x modes) and output values (steps x nodes x 3).
+    #[test]
+    fn responses_too_large_to_hold_are_refused_up_front() {
+        let (_, _, _, model) = chain(12);
+        let ag = record(101, 0.01);
+        let zero = vec![0.0; ag.len()];
+        let ask = |dt_s: f64, duration_s: f64| {
+            let options = ModalOptions {
+                dt_s: Some(dt_s),
+                duration_s: Some(duration_s),
+                ..Default::default()
+            };
+            deck_response(&model, 0.01, [&zero, &ag, &zero], &options)
+                .unwrap_err()
+                .to_string()
+        };
+        // 12 modes x 5e6 steps = 6e7 modal values.
+        let e = ask(1e-4, 500.0);
+        assert!(
+            e.contains("12 modes is more than 50000000 modal values"),
+            "{e}"
+        );
+        // A step of 1e-300 s: the counts saturate instead of wrapping.
+        let e = ask(1e-300, 1.0);
+        assert!(e.contains("modal values"), "{e}");
     }
 
     /// All modes of a model hold all its mass; a truncated set is flagged.

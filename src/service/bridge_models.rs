@@ -363,6 +363,13 @@ pub async fn compute_response(
             model.nodes.len()
         )));
     }
+    let modes = request.modes.unwrap_or(model.modes.len());
+    if (duration / dt).max(0.0) * modes as f64 > crate::modal::MAX_MODAL_VALUES as f64 {
+        return Err(ApiError::BadRequest(format!(
+            "modes: duration_s / dt_s x {modes} modes is more than {} modal values: use fewer modes, a shorter response or a coarser dt_s",
+            crate::modal::MAX_MODAL_VALUES
+        )));
+    }
     let job = ResponseJob {
         tenant: tenant.clone(),
         bridge_model: id,
