@@ -985,6 +985,21 @@ fn sigterm_lets_running_jobs_finish_within_the_grace_period(backend: Backend) {
     wait_for(&c, &s, waiting, "succeeded", Duration::from_secs(60));
 }
 
+/// The handler is in place before the address is announced: a SIGTERM sent the moment
+/// `listening on` is read is a graceful shutdown, not the default immediate death.
+fn sigterm_right_after_the_address_is_announced_is_graceful(backend: Backend) {
+    let Some(db) = Db::new(backend) else { return };
+    for _ in 0..3 {
+        let s = Server::start(&db, &["--workers", "1"]);
+        let (_, exit) = s.terminate();
+        assert!(
+            exit.success(),
+            "a clean exit after SIGTERM, not {exit}; the server said:\n{}",
+            db.server_log()
+        );
+    }
+}
+
 fn sigterm_requeues_jobs_still_running_after_the_grace_period(backend: Backend) {
     let Some(db) = Db::new(backend) else { return };
     let s = Server::start(&db, &["--workers", "1", "--shutdown-grace-s", "0"]);
@@ -2358,6 +2373,7 @@ on_both_backends!(
     browsers_may_call_from_configured_origins_and_requests_carry_ids,
     sigterm_lets_running_jobs_finish_within_the_grace_period,
     sigterm_requeues_jobs_still_running_after_the_grace_period,
+    sigterm_right_after_the_address_is_announced_is_graceful,
     bursts_beyond_the_concurrency_limits_get_503,
     bridges_hold_node_tables_that_deck_responses_reuse,
     custom_vehicles_are_stored_and_run_like_their_parameters,
