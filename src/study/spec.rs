@@ -410,3 +410,87 @@ impl StudySpec {
         self.lane_width_m.unwrap_or(DEFAULT_LANE_WIDTH_M)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::input::fuzz::{variants, XorShift};
+    use crate::sim::{simulate, SolverOptions};
+
+    /// Study documents cut short or garbled end in an error or in runs that validate and
+    /// simulate, never in a panic: the first and last run of each spec that expands are
+    /// run to their end.
+    #[test]
+    fn garbled_study_specs_never_panic_and_what_expands_runs() {
+        let field = crate::example::example_field();
+        let valid = r#"{
+  "sweeps": [
+    {"vehicles": ["car", "truck"],
+     "speeds_m_s": {"from": 0, "to": 30, "step": 10},
+     "origins": {"nodes": [1, 46, 91]}, "travels": ["increasing_chainage", "decreasing_chainage"],
+     "lane_offsets_m": [0.0, 0.5], "pga": {"targets_m_s2": [1.5, 3.0]}}
+  ],
+  "runs": [{"vehicle": "bus", "chainage_m": 600.0, "speed_m_s": 14.0, "lane_offset_m": -0.3}],
+  "lane_width_m": 3.5, "duration_s": 12.0,
+  "window": {"kind": "after_ground_pga", "duration_s": 5.0}
+}"#;
+        let spec: StudySpec = serde_json::from_str(valid).expect("the valid spec reads");
+        let runs = spec.expand(&[&field]).expect("and expands");
+        assert!(runs.len() > 100, "{}", runs.len());
+        let mut rng = XorShift(0x5851_F42D_4C95_7F2D);
+        let (mut expanded, mut refused) = (0, 0);
+        let try_spec = |spec: StudySpec, expanded: &mut usize, refused: &mut usize| match spec
+            .expand(&[&field])
+        {
+            Ok(runs) => {
+                *expanded += 1;
+                for run in [runs.first(), runs.last()].into_iter().flatten() {
+                    let _ = simulate(&field, &run.scenario, &SolverOptions::default(), None);
+                }
+            }
+            Err(_) => *refused += 1,
+        };
+        // Bytes: mostly broken JSON, which serde refuses.
+        for text in variants(valid, 100, &mut rng) {
+            if let Ok(spec) = serde_json::from_str::<StudySpec>(&text) {
+                try_spec(spec, &mut expanded, &mut refused);
+            }
+        }
+        // Values: one to three numbers of the spec replaced by extremes.
+        let tree: serde_json::Value = serde_json::from_str(valid).unwrap();
+        let numbers = numbers_in(&tree, String::new());
+        const EXTREMES: [f64; 9] = [0.0, -1.0, 1e-300, 1e300, -1e300, 1e9, 0.5, 91.0, 92.0];
+        for _ in 0..300 {
+            let mut tree = tree.clone();
+            for _ in 0..1 + rng.below(3) {
+                let path = &numbers[rng.below(numbers.len())];
+                *tree.pointer_mut(path).unwrap() = EXTREMES[rng.below(EXTREMES.len())].into();
+            }
+            match serde_json::from_value::<StudySpec>(tree) {
+                Ok(spec) => try_spec(spec, &mut expanded, &mut refused),
+                Err(_) => refused += 1,
+            }
+        }
+        assert!(
+            expanded > 10 && refused > 10,
+            "{expanded} expanded, {refused} refused"
+        );
+    }
+
+    /// JSON pointers of every number in `value`.
+    fn numbers_in(value: &serde_json::Value, at: String) -> Vec<String> {
+        match value {
+            serde_json::Value::Number(_) => vec![at],
+            serde_json::Value::Array(items) => items
+                .iter()
+                .enumerate()
+                .flat_map(|(i, v)| numbers_in(v, format!("{at}/{i}")))
+                .collect(),
+            serde_json::Value::Object(map) => map
+                .iter()
+                .flat_map(|(k, v)| numbers_in(v, format!("{at}/{k}")))
+                .collect(),
+            _ => Vec::new(),
+        }
+    }
+}
