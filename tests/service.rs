@@ -2192,15 +2192,18 @@ fn the_embedded_default_viaduct_runs_out_of_the_box(backend: Backend) {
     );
 
     // Bad specs: the field, or the line and column, is named.
+    let refused = |wrong: &Value| {
+        let r = c
+            .post(s.url("/v1/bridge-models"))
+            .json(wrong)
+            .send()
+            .unwrap();
+        assert_eq!(r.status().as_u16(), 400);
+        r.text().unwrap()
+    };
     let mut wrong = spec.clone();
     wrong["viaduct"]["supports"].as_array_mut().unwrap().pop();
-    let r = c
-        .post(s.url("/v1/bridge-models"))
-        .json(&wrong)
-        .send()
-        .unwrap();
-    assert_eq!(r.status().as_u16(), 400);
-    let text = r.text().unwrap();
+    let text = refused(&wrong);
     assert!(
         text.contains("viaduct.supports: 3 supports for 3 spans"),
         "{text}"
@@ -2208,24 +2211,12 @@ fn the_embedded_default_viaduct_runs_out_of_the_box(backend: Backend) {
     let mut wrong = spec.clone();
     wrong["viaduct"]["supports"] =
         json!([{"type": "roller"}, {"type": "roller"}, {"type": "roller"}, {"type": "roller"}]);
-    let r = c
-        .post(s.url("/v1/bridge-models"))
-        .json(&wrong)
-        .send()
-        .unwrap();
-    assert_eq!(r.status().as_u16(), 400);
-    let text = r.text().unwrap();
+    let text = refused(&wrong);
     assert!(text.contains("rigid body (X"), "{text}");
     // A span of a billion kilometres is refused at once, not meshed (memory) or solved.
     let mut wrong = spec.clone();
     wrong["viaduct"]["spans_m"][1] = json!(1e12);
-    let r = c
-        .post(s.url("/v1/bridge-models"))
-        .json(&wrong)
-        .send()
-        .unwrap();
-    assert_eq!(r.status().as_u16(), 400);
-    let text = r.text().unwrap();
+    let text = refused(&wrong);
     assert!(text.contains("deck nodes at 5 m: at most 600"), "{text}");
     let r = c
         .post(s.url("/v1/bridge-models"))
