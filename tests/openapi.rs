@@ -47,11 +47,20 @@ fn every_operation_is_documented() {
                 );
             }
             let responses = op["responses"].as_object().unwrap();
+            let resolve = |r: &Value| -> Value {
+                match r["$ref"].as_str() {
+                    Some(name) => doc["components"]["responses"]
+                        [name.trim_start_matches("#/components/responses/")]
+                    .clone(),
+                    None => r.clone(),
+                }
+            };
             assert!(
                 responses.keys().any(|k| k.starts_with('2')),
                 "{at}: no success"
             );
             for (code, r) in responses {
+                let r = &resolve(r);
                 assert!(
                     r["description"].as_str().is_some_and(|d| !d.is_empty()),
                     "{at} {code}"
@@ -65,14 +74,161 @@ fn every_operation_is_documented() {
                     );
                 }
             }
-            // Everything under /v1 needs a key; operations endpoints do not.
+            // Everything under /v1 needs a key, said on the operation itself (generated
+            // clients read only that) with its 401; operations endpoints do not.
             let open = op["security"].as_array().is_some_and(|s| {
                 s.iter()
                     .all(|x| x.as_object().is_some_and(|o| o.is_empty()))
             });
             assert_eq!(open, !path.starts_with("/v1"), "{at}: security");
+            if path.starts_with("/v1") {
+                assert!(op["security"][0]["api_key"].is_array(), "{at}: security");
+                assert!(responses.contains_key("401"), "{at}: no 401");
+            }
+            assert!(responses.contains_key("503"), "{at}: no 503");
+            // Every answer is typed: no bare object or untyped JSON, every media type
+            // declared with a schema.
+            for (code, r) in responses {
+                let r = resolve(r);
+                for (media, content) in r["content"].as_object().into_iter().flatten() {
+                    let schema = &content["schema"];
+                    assert!(
+                        !schema.is_null()
+                            && schema != &serde_json::json!({"type": "object"})
+                            && schema != &serde_json::json!({}),
+                        "{at} {code} {media}: untyped"
+                    );
+                    if media.contains("json") && !media.contains("ndjson") {
+                        assert_ne!(
+                            schema["type"], "string",
+                            "{at} {code} {media}: a string as JSON"
+                        );
+                    }
+                }
+            }
+            // Uploads: raw files are binary, multipart forms objects of binary parts;
+            // one media type per operation (see src/service/forms.rs).
+            if let Some(body) = op["requestBody"]["content"].as_object() {
+                assert_eq!(body.len(), 1, "{at}: one request media type");
+                let (media, content) = body.iter().next().unwrap();
+                let schema = resolve_schema(&doc, &content["schema"]);
+                match media.as_str() {
+                    "application/json" => {}
+                    "application/octet-stream" => {
+                        assert_eq!(schema["format"], "binary", "{at}: raw body not binary")
+                    }
+                    "multipart/form-data" => {
+                        assert_eq!(schema["type"], "object", "{at}: multipart not an object");
+                        assert_eq!(schema["additionalProperties"], false, "{at}: open form");
+                        for (part, p) in schema["properties"].as_object().unwrap() {
+                            let p = resolve_schema(
+                                &doc,
+                                &p["items"]
+                                    .as_object()
+                                    .map_or(p.clone(), |_| p["items"].clone()),
+                            );
+                            assert_eq!(p["format"], "binary", "{at}: part {part} not a file");
+                        }
+                    }
+                    other => panic!("{at}: request media type {other}"),
+                }
+            }
         }
     }
     assert!(operations >= 23, "{operations} operations");
     assert!(doc["components"]["securitySchemes"]["api_key"]["scheme"] == "bearer");
+}
+
+/// A schema with its `$ref` followed (one level).
+fn resolve_schema(doc: &Value, schema: &Value) -> Value {
+    match schema["$ref"].as_str() {
+        Some(r) => {
+            doc["components"]["schemas"][r.trim_start_matches("#/components/schemas/")].clone()
+        }
+        None => schema.clone(),
+    }
+}
+
+/// The document's component schemas as a JSON Schema 2020-12 document that validates
+/// `schema` (a `$ref` or an inline schema of the document).
+fn validator_for(doc: &Value, schema: &Value) -> jsonschema::Validator {
+    let text = serde_json::to_string(schema)
+        .unwrap()
+        .replace("#/components/schemas/", "#/$defs/");
+    let mut root: Value = serde_json::from_str(&text).unwrap();
+    let defs = serde_json::to_string(&doc["components"]["schemas"])
+        .unwrap()
+        .replace("#/components/schemas/", "#/$defs/");
+    let root_object = match root.as_object_mut() {
+        Some(o) => o,
+        None => unreachable!("a schema is an object"),
+    };
+    root_object.insert("$defs".into(), serde_json::from_str(&defs).unwrap());
+    root_object.insert(
+        "$schema".into(),
+        Value::from("https://json-schema.org/draft/2020-12/schema"),
+    );
+    jsonschema::validator_for(&root).unwrap_or_else(|e| panic!("{schema}: {e}"))
+}
+
+#[test]
+fn every_example_validates_against_its_schema() {
+    let doc: Value = serde_json::from_str(COMMITTED).unwrap();
+    let mut checked = 0;
+    let mut failures = Vec::new();
+    let mut check = |at: String, schema: &Value, example: &Value| {
+        let validator = validator_for(&doc, schema);
+        let errors: Vec<String> = validator
+            .iter_errors(example)
+            .map(|e| format!("{} at {}", e, e.instance_path))
+            .collect();
+        if !errors.is_empty() {
+            failures.push(format!("{at}: {}", errors.join("; ")));
+        }
+        checked += 1;
+    };
+    // Examples on the component schemas.
+    for (name, schema) in doc["components"]["schemas"].as_object().unwrap() {
+        if let Some(example) = schema.get("example") {
+            check(
+                format!("schema {name}"),
+                &serde_json::json!({"$ref": format!("#/components/schemas/{name}")}),
+                example,
+            );
+        }
+    }
+    // Examples on parameters, request bodies and responses (JSON media types; a text
+    // example of a string schema is a string).
+    for (path, item) in doc["paths"].as_object().unwrap() {
+        for (method, op) in item.as_object().unwrap() {
+            let at = format!("{} {path}", method.to_uppercase());
+            for p in op["parameters"].as_array().into_iter().flatten() {
+                if let Some(example) = p.get("example") {
+                    check(
+                        format!("{at} parameter {}", p["name"]),
+                        &p["schema"],
+                        example,
+                    );
+                }
+            }
+            let mut contents = vec![("request".to_owned(), &op["requestBody"]["content"])];
+            for (code, r) in op["responses"].as_object().unwrap() {
+                contents.push((code.clone(), &r["content"]));
+            }
+            for (what, content) in contents {
+                for (media, c) in content.as_object().into_iter().flatten() {
+                    if let Some(example) = c.get("example") {
+                        check(format!("{at} {what} {media}"), &c["schema"], example);
+                    }
+                }
+            }
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "{} of {checked} examples do not validate:\n{}",
+        failures.len(),
+        failures.join("\n")
+    );
+    assert!(checked >= 20, "only {checked} examples");
 }

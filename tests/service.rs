@@ -13,7 +13,7 @@ use std::path::Path;
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-use common::{client, get_json, wait_for, Backend, Db, Server};
+use common::{client, create_key, get_json, tour_files, wait_for, Backend, Db, Server};
 
 use quakedrive::example::example_field;
 use quakedrive::sim::{simulate, Origin, Preset, Scenario, SolverOptions, VehicleParams};
@@ -32,8 +32,9 @@ macro_rules! on_both_backends {
     };
 }
 
-/// Queues the deck response of a bridge model and waits for the job: its answer (the
-/// response's listing and notes), whose id is the job's.
+/// Queues the deck response of a bridge model and waits for the job: the computed
+/// response as `GET /v1/bridge-responses/{id}` answers it (its id is the job's), with
+/// `job`, the job as it ended, and `notes`, the job's notes.
 fn model_response(c: &Client, s: &Server, model: &str, body: &Value) -> Value {
     let r = c
         .post(s.url(&format!("/v1/bridge-models/{model}/responses")))
@@ -49,10 +50,19 @@ fn model_response(c: &Client, s: &Server, model: &str, body: &Value) -> Value {
     let start = Instant::now();
     loop {
         let answer = get_json(c, s, &location);
-        match answer["job"]["state"].as_str().unwrap() {
+        match answer["state"].as_str().unwrap() {
             "succeeded" => {
-                assert_eq!(answer["bridge_response"]["id"], id, "{answer}");
-                return answer;
+                let link = format!("/v1/bridge-responses/{id}");
+                assert_eq!(
+                    answer["links"]["bridge_response"],
+                    link.as_str(),
+                    "{answer}"
+                );
+                let mut response = get_json(c, s, &link);
+                assert_eq!(response["bridge_response"]["id"], id, "{response}");
+                response["notes"] = answer["notes"].clone();
+                response["job"] = answer;
+                return response;
             }
             "queued" | "running" => {}
             other => panic!("deck-response job {other}: {answer}"),
@@ -78,7 +88,7 @@ fn a_simulation_goes_from_submission_to_result(backend: Backend) {
     let ready: Value = c.get(s.url("/readyz")).send().unwrap().json().unwrap();
     assert_eq!(ready["ready"], true);
     let vehicles: Value = c.get(s.url("/v1/vehicles")).send().unwrap().json().unwrap();
-    assert_eq!(vehicles.as_array().unwrap().len(), 3);
+    assert_eq!(vehicles["items"].as_array().unwrap().len(), 3);
 
     let body = json!({"field": "example", "vehicles": [
         {"vehicle": "car", "speed_m_s": 20.0},
@@ -116,7 +126,7 @@ fn a_simulation_goes_from_submission_to_result(backend: Backend) {
             .unwrap()
             .summary;
         assert_eq!(
-            run["max_lateral_displacement_window"]["value"]
+            run["summary"]["max_lateral_displacement_window"]["value"]
                 .as_f64()
                 .unwrap(),
             direct.max_lateral_displacement_window.value
@@ -286,7 +296,7 @@ fn jobs_survive_a_crash_of_the_server(backend: Backend) {
             .unwrap()
             .summary;
         assert_eq!(
-            runs[7]["max_lateral_displacement_window"]["value"]
+            runs[7]["summary"]["max_lateral_displacement_window"]["value"]
                 .as_f64()
                 .unwrap(),
             direct.max_lateral_displacement_window.value
@@ -428,7 +438,7 @@ fn uploaded_inputs_run_like_the_same_files_on_the_command_line(backend: Backend)
         .unwrap()
         .summary;
     assert_eq!(
-        result["runs"][0]["max_lateral_displacement_window"]["value"]
+        result["runs"][0]["summary"]["max_lateral_displacement_window"]["value"]
             .as_f64()
             .unwrap(),
         direct.max_lateral_displacement_window.value
@@ -524,27 +534,6 @@ fn bad_uploads_name_the_problem(backend: Backend) {
             .contains("no ground motion nope"),
         "{problem}"
     );
-}
-
-fn create_key(db: &Db, name: &str) -> String {
-    let out = Command::new(env!("CARGO_BIN_EXE_quakedrive"))
-        .args(["keys", "create", "--name", name])
-        .args(db.args())
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let text = String::from_utf8(out.stdout).unwrap();
-    let lines: Vec<&str> = text.lines().collect();
-    assert_eq!(
-        lines.len(),
-        1,
-        "the key is the only line on stdout: {text:?}"
-    );
-    lines[0].to_owned()
 }
 
 fn api_keys_separate_tenants(backend: Backend) {
@@ -941,6 +930,432 @@ fn browsers_may_call_from_configured_origins_and_requests_carry_ids(backend: Bac
         .send()
         .unwrap();
     assert_eq!(r.headers()["x-request-id"], "abc-123");
+    // A browser may read the id (to quote it when it reports a problem).
+    let r = c
+        .get(s.url("/v1/vehicles"))
+        .header("Origin", "https://dash.example")
+        .send()
+        .unwrap();
+    let exposed = r.headers()["access-control-expose-headers"]
+        .to_str()
+        .unwrap();
+    assert!(exposed.contains("x-request-id"), "{exposed}");
+}
+
+/// API keys as users expect: listed (never the key itself) with name, tenant, created and
+/// last-used times and expiry, from the command line and the admin-only API; revoked
+/// with immediate effect; expired keys refused; the bearer scheme in any case.
+fn api_keys_are_managed_as_users_expect(backend: Backend) {
+    let Some(db) = Db::new(backend) else { return };
+    let cli = |args: &[&str]| -> String {
+        let out = Command::new(env!("CARGO_BIN_EXE_quakedrive"))
+            .arg("keys")
+            .args(args)
+            .args(db.args())
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8(out.stdout).unwrap()
+    };
+    let admin = cli(&["create", "--name", "root", "--admin"])
+        .trim()
+        .to_owned();
+    let user = cli(&[
+        "create",
+        "--name",
+        "dash",
+        "--tenant",
+        "hanshin",
+        "--expires-in-days",
+        "30",
+    ])
+    .trim()
+    .to_owned();
+    let s = Server::start_with_keys(&db, &[]);
+    let c = client();
+    let get = |path: &str, key: &str| c.get(s.url(path)).bearer_auth(key).send().unwrap();
+    // The scheme is case-insensitive (RFC 9110).
+    let r = c
+        .get(s.url("/v1/vehicles"))
+        .header("authorization", format!("bearer {user}"))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 200);
+    // The admin API is the admin's.
+    let r = get("/v1/keys", &user);
+    assert_eq!(r.status().as_u16(), 403);
+    assert_eq!(r.headers()["content-type"], "application/problem+json");
+    let page: Value = get("/v1/keys", &admin).json().unwrap();
+    let items = page["items"].as_array().unwrap();
+    assert_eq!(items.len(), 2, "{page}");
+    assert!(
+        !page.to_string().contains(&user) && !page.to_string().contains(&admin),
+        "no key is shown again"
+    );
+    let dash = items.iter().find(|k| k["name"] == "dash").unwrap();
+    assert_eq!(dash["tenant"], "hanshin");
+    assert_eq!(dash["admin"], false);
+    assert!(dash["expires_at"].as_str().unwrap() > dash["created_at"].as_str().unwrap());
+    assert!(!dash["last_used_at"].is_null(), "used above: {dash}");
+    let dash_id = dash["id"].as_str().unwrap().to_owned();
+    // The command line lists the same, without the keys.
+    let listed = cli(&["list", "--json"]);
+    assert_eq!(listed.lines().count(), 2, "{listed}");
+    assert!(listed.contains(&dash_id) && !listed.contains(&user));
+    // Created through the API: shown once, it works at once.
+    let r = c
+        .post(s.url("/v1/keys"))
+        .bearer_auth(&admin)
+        .json(&json!({"name": "ops", "expires_at": "2001-01-01T00:00:00Z"}))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 400, "an expiry in the past");
+    let soon = quakedrive::service::store::rfc3339(
+        time::OffsetDateTime::now_utc() + time::Duration::seconds(3),
+    );
+    let r = c
+        .post(s.url("/v1/keys"))
+        .bearer_auth(&admin)
+        .json(&json!({"name": "ops", "expires_at": soon}))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 201);
+    let created: Value = r.json().unwrap();
+    let ops = created["key"].as_str().unwrap().to_owned();
+    assert_eq!(created["info"]["tenant"], "ops");
+    assert_eq!(get("/v1/vehicles", &ops).status().as_u16(), 200);
+    // Revoked through the API: refused from the next request on.
+    let r = c
+        .delete(s.url(&format!("/v1/keys/{dash_id}")))
+        .bearer_auth(&admin)
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 200);
+    assert!(!r.json::<Value>().unwrap()["revoked_at"].is_null());
+    let r = get("/v1/vehicles", &user);
+    assert_eq!(r.status().as_u16(), 401);
+    assert!(r.text().unwrap().contains("revoked"));
+    // Expired: refused once its time has passed.
+    let start = Instant::now();
+    while get("/v1/vehicles", &ops).status().as_u16() == 200 {
+        assert!(
+            start.elapsed() < Duration::from_secs(10),
+            "the key never expired"
+        );
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    assert_eq!(get("/v1/vehicles", &ops).status().as_u16(), 401);
+    // Revoked on the command line.
+    let admin_id = get("/v1/keys", &admin).json::<Value>().unwrap()["items"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|k| k["name"] == "root")
+        .unwrap()["id"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    assert!(cli(&["revoke", &admin_id]).contains("revoked"));
+    assert_eq!(get("/v1/keys", &admin).status().as_u16(), 401);
+}
+
+/// Whatever goes wrong is a problem document (RFC 9457) naming what to do: an unknown
+/// route (404), a method the path does not take (405 with `Allow`), a JSON body without
+/// its media type (415), a query that does not parse (400), NUL characters in any text.
+fn every_error_is_a_problem_document(backend: Backend) {
+    let Some(db) = Db::new(backend) else { return };
+    let s = Server::start(&db, &[]);
+    let c = client();
+    let problem = |r: reqwest::blocking::Response, status: u16| -> Value {
+        assert_eq!(r.status().as_u16(), status);
+        assert_eq!(r.headers()["content-type"], "application/problem+json");
+        let body: Value = r.json().unwrap();
+        assert_eq!(body["status"], status, "{body}");
+        assert!(!body["detail"].as_str().unwrap().is_empty(), "{body}");
+        body
+    };
+    let body = problem(c.get(s.url("/v1/no-such-thing")).send().unwrap(), 404);
+    assert!(
+        body["detail"]
+            .as_str()
+            .unwrap()
+            .contains("/v1/no-such-thing"),
+        "{body}"
+    );
+    let r = c.put(s.url("/v1/simulations")).send().unwrap();
+    let allow = r.headers()["allow"].to_str().unwrap().to_owned();
+    assert!(allow.contains("GET") && allow.contains("POST"), "{allow}");
+    problem(r, 405);
+    let body = problem(
+        c.post(s.url("/v1/simulations"))
+            .body(r#"{"field": "example", "vehicles": [{"vehicle": "car", "speed_m_s": 1}]}"#)
+            .send()
+            .unwrap(),
+        415,
+    );
+    assert!(
+        body["detail"]
+            .as_str()
+            .unwrap()
+            .contains("application/json"),
+        "{body}"
+    );
+    let body = problem(
+        c.get(s.url("/v1/ground-motions?limit=many"))
+            .send()
+            .unwrap(),
+        400,
+    );
+    assert!(body["detail"].as_str().unwrap().contains("limit"), "{body}");
+    problem(c.get(s.url("/v1/bridges?limit=0")).send().unwrap(), 400);
+    // NUL characters: refused the same way on both engines (PostgreSQL cannot store
+    // them), naming where.
+    let body = problem(c.get(s.url("/v1/bridges/ab%00cd")).send().unwrap(), 400);
+    assert!(body["detail"].as_str().unwrap().contains("NUL"), "{body}");
+    problem(
+        c.get(s.url("/v1/ground-motions?after=%00")).send().unwrap(),
+        400,
+    );
+    let body = problem(
+        c.post(s.url("/v1/simulations"))
+            .json(&json!({"field": {"ground_motion": "x\u{0}y"}, "vehicles": []}))
+            .send()
+            .unwrap(),
+        400,
+    );
+    assert!(
+        body["detail"]
+            .as_str()
+            .unwrap()
+            .starts_with("field.ground_motion"),
+        "{body}"
+    );
+}
+
+/// Every collection lists with the same cursor paging, jobs filter by state, kind and
+/// creation time, and DELETE works where a user expects it, refused (409, naming what
+/// uses the thing) while something still needs it.
+fn collections_page_filter_and_delete_alike(backend: Backend) {
+    let Some(db) = Db::new(backend) else { return };
+    let s = Server::start(&db, &["--workers", "1"]);
+    let c = client();
+    let submit = |path: &str, body: Value| -> String {
+        let r = c.post(s.url(path)).json(&body).send().unwrap();
+        assert_eq!(r.status().as_u16(), 202, "{path}");
+        r.json::<Value>().unwrap()["id"]
+            .as_str()
+            .unwrap()
+            .to_owned()
+    };
+    let one = json!({"field": "example", "vehicles": [{"vehicle": "car", "speed_m_s": 20.0, "duration_s": 2.0}]});
+    let sims: Vec<String> = (0..3)
+        .map(|_| submit("/v1/simulations", one.clone()))
+        .collect();
+    let study = submit(
+        "/v1/studies",
+        json!({"sweeps": [{"vehicles": ["car"], "speeds_m_s": [10.0, 20.0]}], "duration_s": 2.0}),
+    );
+    for id in &sims {
+        wait_for(&c, &s, id, "succeeded", Duration::from_secs(60));
+    }
+    wait_for(&c, &s, &study, "succeeded", Duration::from_secs(60));
+    // Paging: two then one, the cursor of the last page null.
+    let page = get_json(&c, &s, "/v1/simulations?limit=2");
+    let ids: Vec<&str> = page["items"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|j| j["id"].as_str().unwrap())
+        .collect();
+    assert_eq!(ids, [sims[0].as_str(), sims[1].as_str()], "{page}");
+    assert!(page["items"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|j| j["kind"] == "simulation"));
+    let next = page["next_after"].as_str().unwrap();
+    let page = get_json(&c, &s, format!("/v1/simulations?limit=2&after={next}"));
+    assert_eq!(page["items"].as_array().unwrap().len(), 1, "{page}");
+    assert!(page["next_after"].is_null());
+    // Filters: kind on /v1/jobs, state, creation time.
+    let all = get_json(&c, &s, "/v1/jobs");
+    assert_eq!(all["items"].as_array().unwrap().len(), 4, "{all}");
+    let studies = get_json(&c, &s, "/v1/jobs?kind=study");
+    assert_eq!(studies["items"][0]["id"], study.as_str());
+    assert_eq!(
+        get_json(&c, &s, "/v1/studies")["items"]
+            .as_array()
+            .unwrap()
+            .len(),
+        1
+    );
+    assert_eq!(
+        get_json(&c, &s, "/v1/simulations?state=queued")["items"]
+            .as_array()
+            .unwrap()
+            .len(),
+        0
+    );
+    assert_eq!(
+        get_json(&c, &s, "/v1/simulations?state=succeeded")["items"]
+            .as_array()
+            .unwrap()
+            .len(),
+        3
+    );
+    let created = all["items"][1]["created_at"].as_str().unwrap();
+    let later = get_json(&c, &s, format!("/v1/jobs?created_from={created}"));
+    assert_eq!(later["items"].as_array().unwrap().len(), 3, "{later}");
+    let earlier = get_json(&c, &s, format!("/v1/jobs?created_before={created}"));
+    assert_eq!(earlier["items"].as_array().unwrap().len(), 1, "{earlier}");
+    let r = c
+        .get(s.url("/v1/jobs?created_from=yesterday"))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 400);
+    let r = c.get(s.url("/v1/jobs?state=sleeping")).send().unwrap();
+    assert_eq!(r.status().as_u16(), 400);
+    // Inputs are listed the same way.
+    for path in [
+        "/v1/ground-motions",
+        "/v1/bridges",
+        "/v1/bridge-models",
+        "/v1/bridge-responses",
+    ] {
+        let page = get_json(&c, &s, format!("{path}?limit=1"));
+        assert_eq!(page["items"].as_array().unwrap().len(), 1, "{path}: {page}");
+        assert!(
+            page["next_after"].is_string() || page["next_after"].is_null(),
+            "{path}"
+        );
+    }
+    // DELETE: a simulation and a study with their results.
+    let r = c
+        .delete(s.url(&format!("/v1/simulations/{}", sims[0])))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 204);
+    let r = c
+        .get(s.url(&format!("/v1/simulations/{}/result", sims[0])))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 404);
+    let r = c
+        .delete(s.url(&format!("/v1/simulations/{study}")))
+        .send()
+        .unwrap();
+    assert_eq!(
+        r.status().as_u16(),
+        404,
+        "a study is not deleted as a simulation"
+    );
+    let r = c
+        .delete(s.url(&format!("/v1/studies/{study}")))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 204);
+    assert_eq!(
+        get_json(&c, &s, "/v1/jobs")["items"]
+            .as_array()
+            .unwrap()
+            .len(),
+        2
+    );
+    // A running job is not deleted: 409 saying to cancel it first.
+    let long = submit(
+        "/v1/simulations",
+        json!({"field": "example", "vehicles": (0..200).map(|_| json!({"vehicle": "bus", "speed_m_s": 0.0})).collect::<Vec<_>>()}),
+    );
+    let r = c
+        .delete(s.url(&format!("/v1/simulations/{long}")))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 409);
+    assert!(r.text().unwrap().contains("cancel it first"));
+    let r = c
+        .post(s.url(&format!("/v1/simulations/{long}/cancel")))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 202);
+    wait_for(&c, &s, &long, "cancelled", Duration::from_secs(30));
+    let r = c
+        .delete(s.url(&format!("/v1/simulations/{long}")))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 204);
+    // A simulation on the embedded default, whose inputs are deleted below.
+    let on_viaduct = submit(
+        "/v1/simulations",
+        json!({"field": "viaduct", "vehicles": [{"vehicle": "truck", "speed_m_s": 10.0, "origin_node": 3, "duration_s": 2.0}]}),
+    );
+    wait_for(&c, &s, &on_viaduct, "succeeded", Duration::from_secs(60));
+    let result = get_json(&c, &s, format!("/v1/simulations/{on_viaduct}/result"));
+    let origin = result["runs"][0]["origin_chainage_m"].as_f64().unwrap();
+    assert!(origin > 0.0, "node 3 lies beyond the first node: {result}");
+    // Inputs: a bridge used by a bridge model and a response is refused, naming them;
+    // the model, then the response, then the bridge go.
+    let r = c
+        .delete(s.url("/v1/bridges/example-viaduct"))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 409);
+    let text = r.text().unwrap();
+    assert!(
+        text.contains("bridge model example-viaduct-modes")
+            && text.contains("bridge response example-viaduct-response"),
+        "{text}"
+    );
+    let response = submit(
+        "/v1/bridge-models/example-viaduct-modes/responses",
+        json!({"ground_motion": "example-viaduct-record", "duration_s": 2.0}),
+    );
+    let start = Instant::now();
+    while get_json(&c, &s, format!("/v1/response-jobs/{response}"))["state"] != "succeeded" {
+        assert!(start.elapsed() < Duration::from_secs(60));
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let r = c
+        .delete(s.url("/v1/bridge-models/example-viaduct-modes"))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 204);
+    let r = c
+        .get(s.url("/v1/bridge-models/example-viaduct-modes"))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 404);
+    for id in [response.as_str(), "example-viaduct-response"] {
+        let r = c
+            .delete(s.url(&format!("/v1/bridge-responses/{id}")))
+            .send()
+            .unwrap();
+        assert_eq!(r.status().as_u16(), 204, "{id}");
+    }
+    let r = c
+        .delete(s.url(&format!("/v1/response-jobs/{response}")))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 204);
+    let r = c
+        .delete(s.url("/v1/bridges/example-viaduct"))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 204);
+    let r = c
+        .delete(s.url("/v1/bridges/example-viaduct"))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 404);
+    // The result of a simulation whose inputs were deleted stays readable; the origin
+    // given as a node has no chainage any more.
+    let after = get_json(&c, &s, format!("/v1/simulations/{on_viaduct}/result"));
+    assert_eq!(after["runs"][0]["summary"], result["runs"][0]["summary"]);
+    assert_eq!(after["runs"][0]["origin_node"], 3);
+    assert!(after["runs"][0]["origin_chainage_m"].is_null(), "{after}");
 }
 
 /// A job of `runs` bus runs at rest on the example: about 15 ms each in release.
@@ -1093,7 +1508,20 @@ fn bridges_hold_node_tables_that_deck_responses_reuse(backend: Backend) {
     let got = get_json(&c, &s, &location);
     assert_eq!(got["deck_nodes"], bridge["deck_nodes"]);
     // Beside the embedded default's.
-    assert_eq!(get_json(&c, &s, "/v1/bridges").as_array().unwrap().len(), 2);
+    assert_eq!(
+        get_json(&c, &s, "/v1/bridges")["items"]
+            .as_array()
+            .unwrap()
+            .len(),
+        2
+    );
+    // Paged like every collection: one a page, the cursor leading to the second.
+    let first = get_json(&c, &s, "/v1/bridges?limit=1");
+    assert_eq!(first["items"].as_array().unwrap().len(), 1, "{first}");
+    let after = first["next_after"].as_str().unwrap();
+    let second = get_json(&c, &s, format!("/v1/bridges?limit=1&after={after}"));
+    assert_eq!(second["items"].as_array().unwrap().len(), 1, "{second}");
+    assert_ne!(second["items"][0]["id"], first["items"][0]["id"]);
     // A broken table: the problem names the line.
     let r = c
         .post(s.url("/v1/bridges"))
@@ -1170,13 +1598,17 @@ fn custom_vehicles_are_stored_and_run_like_their_parameters(backend: Backend) {
     expected.body_mass_kg = 15000.0;
     assert_eq!(stored["params"], serde_json::to_value(&expected).unwrap());
     let all = get_json(&c, &s, "/v1/vehicles");
-    let names: Vec<&str> = all
+    let names: Vec<&str> = all["items"]
         .as_array()
         .unwrap()
         .iter()
         .map(|v| v["name"].as_str().unwrap())
         .collect();
     assert_eq!(names, ["car", "bus", "truck", "heavy-bus"]);
+    let first = get_json(&c, &s, "/v1/vehicles?limit=2");
+    assert_eq!(first["next_after"], "bus", "{first}");
+    let rest = get_json(&c, &s, "/v1/vehicles?limit=2&after=bus");
+    assert_eq!(rest["items"][1]["name"], "heavy-bus", "{rest}");
     assert_eq!(
         get_json(&c, &s, format!("/v1/vehicles/{id}"))["name"],
         "heavy-bus"
@@ -1317,43 +1749,8 @@ fn the_readme_tour_works_with_a_key_an_at2_record_and_opensees_output(backend: B
     let key = create_key(&db, "tour");
     let s = Server::start_with_keys(&db, &[]);
     let c = client();
-    let (dt, n) = (0.01, 1500);
-    let ground_g: Vec<f64> = (0..n)
-        .map(|k| {
-            let t = k as f64 * dt;
-            0.25 * (t / 3.0).min(1.0)
-                * (-(t - 6.0).max(0.0) / 4.0).exp()
-                * (std::f64::consts::TAU * 1.1 * t).sin()
-        })
-        .collect();
-    let mut at2 = String::from(
-        "PEER NGA STRONG MOTION DATABASE RECORD\nSynthetic, tour test, component 090\n\
-         ACCELERATION TIME SERIES IN UNITS OF G\n",
-    );
-    at2.push_str(&format!("NPTS=  {n}, DT=   .0100 SEC\n"));
-    for chunk in ground_g.chunks(5) {
-        let line: Vec<String> = chunk.iter().map(|a| format!("{a:15.7E}")).collect();
-        at2.push_str(&line.join(""));
-        at2.push('\n');
-    }
-    // Nine deck nodes over 400 m; a recorder with -time writes `t a_1 ... a_9` per step.
-    let nodes: Vec<(u32, f64)> = (0..9).map(|i| (101 + i, 50.0 * i as f64)).collect();
-    let mut table = String::from("node_id,x_m\n");
-    for (id, x) in &nodes {
-        table.push_str(&format!("{id},{x}\n"));
-    }
-    let recorder = |amplify: f64| {
-        let mut out = String::new();
-        for (k, a) in ground_g.iter().enumerate() {
-            out.push_str(&format!("{:.2}", k as f64 * dt));
-            for (j, _) in nodes.iter().enumerate() {
-                let shape = (std::f64::consts::PI * j as f64 / 8.0).sin();
-                out.push_str(&format!(" {:.6e}", 9.81 * a * (1.0 + amplify * shape)));
-            }
-            out.push('\n');
-        }
-        out
-    };
+    let n = 1500;
+    let (at2, table, [x, y, z]) = tour_files();
     let r = c
         .post(s.url("/v1/ground-motions?axes=X%3D%231,Y%3D%231,Z%3D0.5*%231&name=tour"))
         .bearer_auth(&key)
@@ -1369,9 +1766,9 @@ fn the_readme_tour_works_with_a_key_an_at2_record_and_opensees_output(backend: B
     };
     let form = reqwest::blocking::multipart::Form::new()
         .part("nodes", part("nodes.csv", table))
-        .part("X", part("deck_accel_X.out", recorder(0.2)))
-        .part("Y", part("deck_accel_Y.out", recorder(1.5)))
-        .part("Z", part("deck_accel_Z.out", recorder(0.8)));
+        .part("X", part("deck_accel_X.out", x))
+        .part("Y", part("deck_accel_Y.out", y))
+        .part("Z", part("deck_accel_Z.out", z));
     let r = c
         .post(s.url(&format!("/v1/bridge-responses?ground_motion={gm_id}")))
         .bearer_auth(&key)
@@ -1418,7 +1815,7 @@ fn the_readme_tour_works_with_a_key_an_at2_record_and_opensees_output(backend: B
         .unwrap()
         .json()
         .unwrap();
-    let summary = &result["runs"][0];
+    let summary = &result["runs"][0]["summary"];
     let lateral = summary["max_lateral_displacement_window"]["value"]
         .as_f64()
         .unwrap();
@@ -1874,10 +2271,18 @@ fn the_papers_fig6_study_runs_in_one_call_and_adds_up(backend: Backend) {
     assert_eq!(r.status().as_u16(), 400);
     let ranking = get_json(&c, &s, format!("/v1/studies/{id}/ranking"));
     let ranked = ranking["ranking"].as_array().unwrap();
-    assert_eq!(ranked.len(), 321);
-    assert!(ranked
-        .windows(2)
-        .all(|w| w[0]["margin_m"].as_f64() <= w[1]["margin_m"].as_f64()));
+    let off_deck = ranking["off_deck"].as_array().unwrap();
+    assert_eq!(ranked.len() + off_deck.len(), 321);
+    for list in [ranked, off_deck] {
+        assert!(list
+            .windows(2)
+            .all(|w| w[0]["margin_m"].as_f64() <= w[1]["margin_m"].as_f64()));
+    }
+    // The origin sweep starts a run at every node at 20 m/s: the last nodes' vehicles
+    // have left the deck before the window (PGA time onwards), and rank apart.
+    assert!(!off_deck.is_empty(), "{ranking}");
+    assert!(ranked.iter().all(|r| r["on_deck_in_window"] == true));
+    assert!(off_deck.iter().all(|r| r["on_deck_in_window"] == false));
     // The plots are SVG with one line per vehicle, a legend naming each, labelled axes.
     for (plot, title) in [
         ("speed.svg", "against speed"),
@@ -1979,12 +2384,27 @@ fn studies_scale_to_target_pgas_fit_fragility_and_cancel(backend: Backend) {
     let f = &fragility["fragility"][0];
     assert_eq!(f["vehicle"], "bus");
     assert_eq!(f["runs"], 70);
-    let median = f["fit"]["Ok"]["median"].as_f64().unwrap();
+    assert_eq!(f["fit"]["status"], "fitted", "{f}");
+    let median = f["fit"]["median_pga_m_s2"].as_f64().unwrap();
     assert!(median > 1.0 && median < 13.0, "{f}");
     // The run that kept its time histories: its channels, and the felt excitation as a
     // plot titled with vehicle, speed, origin, PGA and earthquake.
-    let h = get_json(&c, &s, format!("/v1/simulations/{id}/runs/3/history"));
+    let h = get_json(&c, &s, format!("/v1/studies/{id}/runs/3/history"));
     assert_eq!(h.as_object().unwrap().len(), 3, "t_s and two channels");
+    // The path under /v1/simulations that studies used answers 308 to the new one, for
+    // one release, query kept.
+    let r = reqwest::blocking::Client::builder()
+        .redirect(reqwest::redirect::Policy::none())
+        .build()
+        .unwrap()
+        .get(s.url(&format!("/v1/simulations/{id}/runs/3/history?decimation=2")))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 308);
+    assert_eq!(
+        r.headers()["location"],
+        format!("/v1/studies/{id}/runs/3/history?decimation=2").as_str()
+    );
     let summary = &get_json(&c, &s, format!("/v1/studies/{id}/runs?after=2&limit=1"))["runs"][0];
     assert_eq!(summary["run"], 3);
     let peak = h["lat_disp_rel_m"]
@@ -2000,7 +2420,7 @@ fn studies_scale_to_target_pgas_fit_fragility_and_cancel(backend: Backend) {
             + 1e-12
     );
     let svg = c
-        .get(s.url(&format!("/v1/simulations/{id}/runs/3/history")))
+        .get(s.url(&format!("/v1/studies/{id}/runs/3/history")))
         .header("accept", "image/svg+xml")
         .send()
         .unwrap()
@@ -2012,7 +2432,7 @@ fn studies_scale_to_target_pgas_fit_fragility_and_cancel(backend: Backend) {
         &svg[..svg.len().min(800)]
     );
     let r = c
-        .get(s.url(&format!("/v1/simulations/{id}/runs/4/history")))
+        .get(s.url(&format!("/v1/studies/{id}/runs/4/history")))
         .send()
         .unwrap();
     assert_eq!(
@@ -2116,7 +2536,7 @@ fn the_embedded_default_viaduct_runs_out_of_the_box(backend: Backend) {
     let id = job["id"].as_str().unwrap().to_owned();
     wait_for(&c, &s, &id, "succeeded", Duration::from_secs(30));
     let result = get_json(&c, &s, format!("/v1/simulations/{id}/result"));
-    let served = result["runs"][0]["max_lateral_displacement_window"]["value"]
+    let served = result["runs"][0]["summary"]["max_lateral_displacement_window"]["value"]
         .as_f64()
         .unwrap();
     let field = quakedrive::example::viaduct::viaduct_field().unwrap();
@@ -2144,7 +2564,13 @@ fn the_embedded_default_viaduct_runs_out_of_the_box(backend: Backend) {
     let s = Server::start(&db, &[]);
     let list = get_json(&c, &s, "/v1/ground-motions");
     assert_eq!(list["items"].as_array().unwrap().len(), 1, "{list}");
-    assert_eq!(get_json(&c, &s, "/v1/bridges").as_array().unwrap().len(), 1);
+    assert_eq!(
+        get_json(&c, &s, "/v1/bridges")["items"]
+            .as_array()
+            .unwrap()
+            .len(),
+        1
+    );
 
     // A viaduct of three spans on columns, built by the service; its response to the
     // default's record; a simulation on it.
@@ -2258,19 +2684,20 @@ fn a_deck_response_job_survives_a_crash(backend: Backend) {
     let start = Instant::now();
     let answer = loop {
         let answer = get_json(&c, &s, format!("/v1/response-jobs/{id}"));
-        if answer["job"]["state"] == "succeeded" {
+        if answer["state"] == "succeeded" {
             break answer;
         }
         assert!(
-            answer["job"]["state"] != "failed" && start.elapsed() < Duration::from_secs(120),
+            answer["state"] != "failed" && start.elapsed() < Duration::from_secs(120),
             "{answer}"
         );
         std::thread::sleep(Duration::from_millis(100));
     };
-    assert!(answer["job"]["attempts"].as_i64().unwrap() >= 2, "{answer}");
-    assert_eq!(answer["bridge_response"]["id"], id.as_str());
-    assert_eq!(answer["bridge_response"]["steps"], 60_001);
-    assert_eq!(answer["bridge_response"]["nodes"], 91);
+    assert!(answer["attempts"].as_i64().unwrap() >= 2, "{answer}");
+    let response = get_json(&c, &s, answer["links"]["bridge_response"].as_str().unwrap());
+    assert_eq!(response["bridge_response"]["id"], id.as_str());
+    assert_eq!(response["bridge_response"]["steps"], 60_001);
+    assert_eq!(response["bridge_response"]["nodes"], 91);
 }
 
 fn a_deck_response_job_can_be_cancelled_queued_or_running(backend: Backend) {
@@ -2335,7 +2762,7 @@ fn a_deck_response_job_can_be_cancelled_queued_or_running(backend: Backend) {
     // The one worker ran that job after the cancelled computation had ended: what the
     // cancelled job left is final now.
     let job = get_json(&c, &s, format!("/v1/response-jobs/{queued}"));
-    assert_eq!(job["job"]["attempts"], 0, "{job}");
+    assert_eq!(job["attempts"], 0, "{job}");
     for id in [&running, &queued] {
         let r = c
             .get(s.url(&format!("/v1/bridge-responses/{id}")))
@@ -2343,11 +2770,14 @@ fn a_deck_response_job_can_be_cancelled_queued_or_running(backend: Backend) {
             .unwrap();
         assert_eq!(r.status().as_u16(), 404, "no response stored for {id}");
         let job = get_json(&c, &s, format!("/v1/response-jobs/{id}"));
-        assert_eq!(job["job"]["state"], "cancelled", "{job}");
+        assert_eq!(job["state"], "cancelled", "{job}");
     }
 }
 
 on_both_backends!(
+    api_keys_are_managed_as_users_expect,
+    every_error_is_a_problem_document,
+    collections_page_filter_and_delete_alike,
     a_simulation_goes_from_submission_to_result,
     bridge_models_give_deck_responses_without_an_fe_program,
     a_sharded_study_survives_a_crash_with_every_run_once,

@@ -12,7 +12,8 @@ use quakedrive::sim::{
     SolverOptions, VehicleParams,
 };
 use quakedrive::study::{
-    curves, fragility_curves, horizontal_pga_m_s2, ranking, run_all, Axis, RunMeasures, StudySpec,
+    curves, fragility_curves, horizontal_pga_m_s2, ranking, run_all, Axis, ObservedLevel,
+    RunMeasures, StudySpec,
 };
 
 fn spec(json: serde_json::Value) -> StudySpec {
@@ -212,23 +213,51 @@ fn fragility_curves_come_from_pga_sweeps() {
     let f = &frag[0];
     assert_eq!(f.runs, runs.len());
     assert_eq!(f.observed.len(), 7);
-    assert!((f.observed[0].0 - 1.0).abs() < 1e-12 && (f.observed[6].0 - 13.0).abs() < 1e-9);
+    assert!(
+        (f.observed[0].pga_m_s2 - 1.0).abs() < 1e-12
+            && (f.observed[6].pga_m_s2 - 13.0).abs() < 1e-9
+    );
     // Response grows with PGA: the exceeding fraction never falls much as PGA rises, and
     // the fitted median lies within the levels where the outcomes change.
     // Response grows with PGA: the observed fraction leaving the lane never falls, and it
     // changes between the lowest level (none) and the highest (all).
-    assert!(f.observed.windows(2).all(|w| w[1].1 >= w[0].1), "{f:?}");
-    assert_eq!((f.observed[0].1, f.observed[6].1), (0.0, 1.0), "{f:?}");
-    let fit = f.fit.as_ref().expect("outcomes overlap: a finite fit");
+    assert!(
+        f.observed
+            .windows(2)
+            .all(|w| w[1].fraction >= w[0].fraction),
+        "{f:?}"
+    );
+    assert_eq!(
+        (f.observed[0].fraction, f.observed[6].fraction),
+        (0.0, 1.0),
+        "{f:?}"
+    );
+    let fit = f.fit.fitted().expect("outcomes overlap: a finite fit");
     // The fitted median lies where the outcomes change, and the fitted curve follows the
     // observed fractions within their binomial scatter (10 runs a level: sd <= 0.16).
-    let first_yes = f.observed.iter().find(|o| o.1 > 0.0).unwrap().0;
-    let last_mixed = f.observed.iter().rev().find(|o| o.1 < 1.0).unwrap().0;
+    let first_yes = f
+        .observed
+        .iter()
+        .find(|o| o.fraction > 0.0)
+        .unwrap()
+        .pga_m_s2;
+    let last_mixed = f
+        .observed
+        .iter()
+        .rev()
+        .find(|o| o.fraction < 1.0)
+        .unwrap()
+        .pga_m_s2;
     assert!(
         fit.median > first_yes * 0.5 && fit.median < last_mixed * 2.0,
         "{fit:?}"
     );
-    for &(pga, fraction, _) in &f.observed {
+    for &ObservedLevel {
+        pga_m_s2: pga,
+        fraction,
+        ..
+    } in &f.observed
+    {
         let p = quakedrive::study::fragility::normal_cdf((pga / fit.median).ln() / fit.dispersion);
         assert!(
             (p - fraction).abs() < 0.35,

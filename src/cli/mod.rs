@@ -301,7 +301,124 @@ enum KeysCommand {
         /// The tenant its resources belong to (default: the name).
         #[arg(long)]
         tenant: Option<String>,
+        /// When it stops working (RFC 3339, e.g. 2027-06-30T00:00:00Z; default: never).
+        #[arg(long, conflicts_with = "expires_in_days")]
+        expires_at: Option<String>,
+        /// It stops working this many days from now.
+        #[arg(long)]
+        expires_in_days: Option<u32>,
+        /// It may manage keys (the admin API, `/v1/keys`).
+        #[arg(long)]
+        admin: bool,
     },
+    /// List the keys (never the keys themselves): id, name, tenant, admin, created,
+    /// last used, expiry, revocation.
+    List {
+        /// Directory of the service's embedded database.
+        #[arg(long, env = "QUAKEDRIVE_DATA_DIR", default_value = "quakedrive-data")]
+        data_dir: PathBuf,
+        /// The service's database URL when it is not the embedded one.
+        #[arg(long, env = "DATABASE_URL")]
+        database_url: Option<String>,
+        /// As JSON lines rather than a table.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Revoke a key by its id (from `keys list`): refused from the next request on.
+    Revoke {
+        /// Directory of the service's embedded database.
+        #[arg(long, env = "QUAKEDRIVE_DATA_DIR", default_value = "quakedrive-data")]
+        data_dir: PathBuf,
+        /// The service's database URL when it is not the embedded one.
+        #[arg(long, env = "DATABASE_URL")]
+        database_url: Option<String>,
+        /// The key's id.
+        id: String,
+    },
+}
+
+/// `quakedrive keys ...`.
+fn keys(command: KeysCommand) -> Result<(), String> {
+    let runtime = tokio::runtime::Runtime::new().map_err(|e| e.to_string())?;
+    match command {
+        KeysCommand::Create {
+            data_dir,
+            database_url,
+            name,
+            tenant,
+            expires_at,
+            expires_in_days,
+            admin,
+        } => {
+            let expires_at = match (expires_at, expires_in_days) {
+                (Some(t), _) => Some(t),
+                (None, Some(days)) => Some(crate::service::store::rfc3339(
+                    time::OffsetDateTime::now_utc() + time::Duration::days(i64::from(days)),
+                )),
+                (None, None) => None,
+            };
+            let new = crate::service::keys::new_key(
+                &name,
+                tenant.as_deref(),
+                expires_at.as_deref(),
+                admin,
+            )?;
+            let key = runtime.block_on(crate::service::create_key(
+                &Database::from_settings(database_url, data_dir),
+                &new,
+            ))?;
+            println!("{key}");
+        }
+        KeysCommand::List {
+            data_dir,
+            database_url,
+            json,
+        } => {
+            let keys = runtime.block_on(crate::service::list_keys(&Database::from_settings(
+                database_url,
+                data_dir,
+            )))?;
+            if json {
+                for k in &keys {
+                    println!("{}", serde_json::to_string(k).map_err(|e| e.to_string())?);
+                }
+            } else {
+                println!("id\tname\ttenant\tadmin\tcreated\tlast used\texpires\trevoked");
+                let or_dash = |t: &Option<String>| t.clone().unwrap_or_else(|| "-".into());
+                for k in &keys {
+                    println!(
+                        "{}\t{}\t{}\t{}\t{}\t{}\t{}\t{}",
+                        k.id,
+                        k.name,
+                        k.tenant,
+                        if k.admin { "yes" } else { "no" },
+                        k.created_at,
+                        or_dash(&k.last_used_at),
+                        or_dash(&k.expires_at),
+                        or_dash(&k.revoked_at)
+                    );
+                }
+            }
+        }
+        KeysCommand::Revoke {
+            data_dir,
+            database_url,
+            id,
+        } => {
+            let info = runtime.block_on(crate::service::revoke_key(
+                &Database::from_settings(database_url, data_dir),
+                &id,
+            ))?;
+            println!(
+                "revoked key {} ({}, tenant {}) at {}",
+                info.id,
+                info.name,
+                info.tenant,
+                info.revoked_at.unwrap_or_default()
+            );
+        }
+    }
+    Ok(())
 }
 
 /// Where the ground motion comes from.
@@ -580,25 +697,7 @@ fn run(cli: Cli) -> Result<(), String> {
             print!("{}", crate::service::openapi::document_json());
             Ok(())
         }
-        Command::Keys {
-            command:
-                KeysCommand::Create {
-                    data_dir,
-                    database_url,
-                    name,
-                    tenant,
-                },
-        } => {
-            let runtime = tokio::runtime::Runtime::new().map_err(|e| e.to_string())?;
-            let tenant = tenant.unwrap_or_else(|| name.clone());
-            let key = runtime.block_on(crate::service::create_key(
-                &Database::from_settings(database_url, data_dir),
-                &name,
-                &tenant,
-            ))?;
-            println!("{key}");
-            Ok(())
-        }
+        Command::Keys { command } => keys(command),
         Command::Serve(args) => {
             let ServeArgs {
                 listen,

@@ -24,7 +24,7 @@ pub const BRACKETED_THRESHOLD_DEFAULT_M_S2: f64 = 0.05 * STANDARD_GRAVITY_M_S2;
 ///
 /// `start_s`/`end_s` are `None` and `duration_s` is 0 when the window does not exist (a
 /// record without energy, or that never exceeds the threshold).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct DurationInterval {
     /// Start of the window from the first sample (s).
     pub start_s: Option<f64>,

@@ -43,7 +43,19 @@ const EXCEEDANCE_DURATION_S: f64 = 0.3;
 const GAL_PER_M_S2: f64 = 100.0;
 
 /// JMA seismic intensity class (震度階級); serialised as its label, e.g. `"5-"`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    PartialOrd,
+    Ord,
+    Hash,
+    Serialize,
+    Deserialize,
+    utoipa::ToSchema,
+)]
 pub enum JmaClass {
     /// 震度0: I < 0.5.
     #[serde(rename = "0")]
@@ -102,9 +114,10 @@ impl std::fmt::Display for JmaClass {
 }
 
 /// JMA instrumental intensity of a 3-component record; see the [module docs](self).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct JmaIntensity {
-    /// I = 2 log10(a0) + 0.94, unrounded; −∞ for a record without motion.
+    /// I = 2 log10(a0) + 0.94, unrounded; −∞ for a record without motion (null in JSON).
+    #[schema(value_type = Option<f64>)]
     pub raw: f64,
     /// The officially reported value, one decimal (rounded, then truncated).
     pub reported: f64,

@@ -219,7 +219,7 @@ pub struct ComponentInput<'a> {
 }
 
 /// Settings of [`record_measures_with`]; [`Default`] gives those of [`record_measures`].
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct MeasureOptions {
     /// Damping ratio of the response spectra (default [`SPECTRUM_DAMPING_DEFAULT`], 5 %).
     pub spectrum_damping: f64,
@@ -240,7 +240,7 @@ impl Default for MeasureOptions {
 }
 
 /// The single-component measures of one component of a record.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct ComponentMeasures {
     /// The component's name as given.
     pub name: String,
@@ -265,7 +265,7 @@ pub struct ComponentMeasures {
 }
 
 /// All measures of one record, as returned by [`record_measures`].
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct RecordMeasures {
     /// Time step of the record (s).
     pub dt_s: f64,

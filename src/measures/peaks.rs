@@ -34,7 +34,8 @@ use super::{check_components, check_dt, check_series, MeasureError};
 /// The largest absolute value of a series and when it first occurs.
 ///
 /// The unit of `value` is that of the function that returned it (its name says).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+#[schema(as = SamplePeak)]
 pub struct Peak {
     /// max |x| (unit of the measure; always ≥ 0).
     pub value: f64,
@@ -45,7 +46,7 @@ pub struct Peak {
 }
 
 /// How the velocity is corrected before PGV and PGD; see the [module docs](self).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Baseline {
     /// Integrate as is, from rest.

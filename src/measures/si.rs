@@ -56,7 +56,7 @@ pub const SI_PERIOD_COUNT: usize = 121;
 const CM_PER_M: f64 = 100.0;
 
 /// Spectrum intensity of a component or a pair of horizontal components (cm/s).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct SpectrumIntensity {
     /// SI from the peak relative velocity, the Japanese SI value (cm/s = kine).
     pub si_cm_s: f64,

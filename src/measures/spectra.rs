@@ -154,7 +154,7 @@ pub(crate) fn run_sdof(nj: &NigamJennings, accel_m_s2: &[f64], mut f: impl FnMut
 }
 
 /// Elastic response spectrum on a period grid; every vector is parallel to `periods_s`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct ResponseSpectrum {
     /// Oscillator periods (s), as given.
     pub periods_s: Vec<f64>,

@@ -45,7 +45,7 @@ fn invalid(field: impl Into<String>, message: impl Into<String>) -> ModalError {
 }
 
 /// One natural mode of the bridge.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Mode {
     /// Natural period [s].
@@ -64,7 +64,7 @@ pub struct Mode {
 }
 
 /// A bridge as its modes: deck nodes, modes, and the total mass when known.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ModalModel {
     /// The deck nodes (ids and chainages), strictly increasing in chainage.

@@ -10,7 +10,7 @@ use crate::input::bridge::{AccelReference, DeckRecording};
 use crate::measures::spectra::NigamJennings;
 
 /// How each modal equation is integrated in time.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Integrator {
     /// Exact for ground motion linear between samples (Nigam–Jennings): the response of

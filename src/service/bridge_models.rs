@@ -8,6 +8,7 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
+use axum::extract::rejection::QueryRejection;
 use axum::extract::{Path, Query, Request, State};
 use axum::http::{header, StatusCode};
 use axum::response::{IntoResponse, Response};
@@ -85,7 +86,6 @@ pub struct ResponseRequest {
     pub duration_s: Option<f64>,
     /// `exact` (default) or `newmark_average` (as OpenSees steps).
     #[serde(default)]
-    #[schema(value_type = String, example = "exact")]
     pub integrator: Integrator,
 }
 
@@ -146,6 +146,72 @@ impl Store {
         Ok(info)
     }
 
+    /// A page of the tenant's bridge models, oldest first, after the model `after`.
+    async fn list_bridge_models(
+        &self,
+        tenant: &str,
+        after: Option<&str>,
+        limit: i64,
+    ) -> Result<Vec<BridgeModelInfo>, sqlx::Error> {
+        let rows = sqlx::query(
+            "SELECT * FROM bridge_models
+             WHERE tenant = $3
+               AND ($1 IS NULL OR (created_at, id) > (SELECT created_at, id FROM bridge_models WHERE id = $1 AND tenant = $3))
+             ORDER BY created_at, id LIMIT $2",
+        )
+        .bind(after)
+        .bind(limit)
+        .bind(tenant)
+        .fetch_all(self.pool())
+        .await?;
+        rows.iter()
+            .map(|row| Ok(model_info(row, &unpack(row)?)))
+            .collect()
+    }
+
+    /// Deletes one of the tenant's bridge models (its bridge and the responses computed
+    /// from it stay) unless a queued or running deck-response job will use it: `Ok(None)`
+    /// when there was none, `Ok(Some(jobs))` naming those jobs, `Ok(Some([]))` when deleted.
+    async fn delete_bridge_model(
+        &self,
+        tenant: &str,
+        id: &str,
+    ) -> Result<Option<Vec<String>>, sqlx::Error> {
+        let mut tx = self.pool().begin().await?;
+        let exists: Option<String> =
+            sqlx::query_scalar("SELECT id FROM bridge_models WHERE tenant = $1 AND id = $2")
+                .bind(tenant)
+                .bind(id)
+                .fetch_optional(&mut *tx)
+                .await?;
+        if exists.is_none() {
+            return Ok(None);
+        }
+        let pending: Vec<(String, String)> = sqlx::query_as(
+            "SELECT id, request FROM jobs
+             WHERE tenant = $1 AND kind = 'deck_response' AND state IN ('queued', 'running')",
+        )
+        .bind(tenant)
+        .fetch_all(&mut *tx)
+        .await?;
+        let users: Vec<String> = pending
+            .into_iter()
+            .filter(|(_, request)| {
+                serde_json::from_str::<ResponseJob>(request).is_ok_and(|j| j.bridge_model == id)
+            })
+            .map(|(job, _)| job)
+            .collect();
+        if !users.is_empty() {
+            return Ok(Some(users));
+        }
+        sqlx::query("DELETE FROM bridge_models WHERE id = $1")
+            .bind(id)
+            .execute(&mut *tx)
+            .await?;
+        tx.commit().await?;
+        Ok(Some(Vec::new()))
+    }
+
     async fn bridge_model(
         &self,
         tenant: &str,
@@ -157,43 +223,61 @@ impl Store {
             .fetch_optional(self.pool())
             .await?;
         let Some(row) = row else { return Ok(None) };
-        let packed: Vec<u8> = row.get("model");
-        let text =
-            zstd::decode_all(packed.as_slice()).map_err(|e| sqlx::Error::Decode(e.into()))?;
-        let model: ModalModel =
-            serde_json::from_slice(&text).map_err(|e| sqlx::Error::Decode(e.into()))?;
-        let info = BridgeModelInfo {
-            id: row.get("id"),
-            name: row.get("name"),
-            created_at: row.get("created_at"),
-            bridge_id: row.get("bridge_id"),
-            modes: row.get("modes"),
-            nodes: row.get("nodes"),
-            total_mass_kg: row.get("total_mass_kg"),
-            effective_mass_share: model.effective_mass_share(None),
-        };
+        let model = unpack(&row)?;
+        let info = model_info(&row, &model);
         Ok(Some((info, model)))
     }
 }
 
-/// `POST /v1/bridge-models`: the model as a JSON body (or a multipart `model` part), or the
-/// CSV layout as multipart parts `modes`, `shapes` and `nodes` (docs/inputs.md).
+/// `POST /v1/bridge-models`: the model as a JSON body.
 #[utoipa::path(post, path = "/v1/bridge-models", tag = "bridges",
     params(NewBridgeModelQuery),
-    request_body(content = String, content_type = "multipart/form-data",
-        description = "Parts `modes` (the modes table, CSV, or an OpenSees `modalProperties -file` report with `damping_ratio=` or `rayleigh=a0,a1`), `shapes` (the mode-shape table, CSV) and `nodes` (the deck node table); or one JSON model as the body or a `model` part: `{\"nodes\": [{\"id\", \"chainage_m\"}], \"modes\": [{\"period_s\", \"damping_ratio\", \"participation\": [x, y, z], \"shape\": [[...], [...], [...]]}], \"total_mass_kg\"}`; or `{\"viaduct\": SPEC}`: a continuous girder viaduct for the built-in FE model to build (`spans_m`, `section` {`e_pa`, `g_pa`, `a_m2`, `i_y_m4`, `i_z_m4`, `j_m4`}, `mass_kg_m`, `supports` [{`type`: `pinned`|`roller`|`fixed`|`springs`|`column`, ...}], `node_spacing_m`, `damping_ratio`, `max_frequency_hz`, `max_modes`; docs/inputs.md)"),
+    request_body(content = BridgeModelRequest, content_type = "application/json",
+        description = "A modal model `{\"nodes\": [{\"id\", \"chainage_m\"}], \"modes\": [{\"period_s\", \"damping_ratio\", \"participation\": [x, y, z], \"shape\": [[...], [...], [...]]}], \"total_mass_kg\"}`, or `{\"viaduct\": SPEC}`: a continuous girder viaduct for the built-in FE model to build (docs/inputs.md). The tables (CSV, OpenSees reports): `POST /v1/bridge-models/files`"),
     responses(
-        (status = 201, description = "Stored with a bridge holding its node table; `Location` names it; `warnings` say whether the modes miss a significant share of the effective mass; for a viaduct, `viaduct` reports the eigen-solution (nodes, DOF, modes kept, first frequencies, moving mass and effective-mass share per direction)", body = Object),
-        (status = 400, description = "A table or the model cannot be read, or a value is out of range (the problem names the file, line, mode or node)", body = super::openapi::Problem, content_type = "application/problem+json"),
+        (status = 201, description = "Stored with a bridge holding its node table; `Location` names it; `warnings` say whether the modes miss a significant share of the effective mass; for a viaduct, `viaduct` reports the eigen-solution (nodes, DOF, modes kept, first frequencies, moving mass and effective-mass share per direction)", body = BridgeModelCreated),
+        (status = 400, description = "The model cannot be read, or a value is out of range (the problem names the line, mode or node)", body = super::openapi::Problem, content_type = "application/problem+json"),
         (status = 413, description = "Larger than the upload limit", body = super::openapi::Problem, content_type = "application/problem+json"),
+        (status = 503, description = "Too many uploads at once; retry after `Retry-After` seconds", body = super::openapi::Problem, content_type = "application/problem+json"),
     ))]
 pub async fn create_bridge_model(
+    state: State<ApiState>,
+    tenant: Tenant,
+    query: Result<Query<NewBridgeModelQuery>, QueryRejection>,
+    request: Request,
+) -> Result<Response, ApiError> {
+    store_bridge_model(state, tenant, query, request).await
+}
+
+/// `POST /v1/bridge-models/files`: the model as multipart tables.
+#[utoipa::path(post, path = "/v1/bridge-models/files", tag = "bridges",
+    params(NewBridgeModelQuery),
+    request_body(content = super::forms::BridgeModelFiles, content_type = "multipart/form-data",
+        description = "Parts `modes` (the modes table, CSV, or an OpenSees `modalProperties -file` report with `damping_ratio=` or `rayleigh=a0,a1`), `shapes` (the mode-shape table, CSV) and `nodes` (the deck node table); or one `model` part holding the JSON model"),
+    responses(
+        (status = 201, description = "Stored; as `POST /v1/bridge-models`", body = BridgeModelCreated),
+        (status = 400, description = "A table cannot be read, or a value is out of range (the problem names the file, line, mode or node)", body = super::openapi::Problem, content_type = "application/problem+json"),
+        (status = 413, description = "Larger than the upload limit", body = super::openapi::Problem, content_type = "application/problem+json"),
+        (status = 503, description = "Too many uploads at once; retry after `Retry-After` seconds", body = super::openapi::Problem, content_type = "application/problem+json"),
+    ))]
+pub async fn create_bridge_model_files(
+    state: State<ApiState>,
+    tenant: Tenant,
+    query: Result<Query<NewBridgeModelQuery>, QueryRejection>,
+    request: Request,
+) -> Result<Response, ApiError> {
+    store_bridge_model(state, tenant, query, request).await
+}
+
+/// Reads a model (JSON body, or multipart parts), checks it and stores it with a bridge.
+async fn store_bridge_model(
     State(state): State<ApiState>,
     Tenant(tenant): Tenant,
-    Query(query): Query<NewBridgeModelQuery>,
+    query: Result<Query<NewBridgeModelQuery>, QueryRejection>,
     request: Request,
 ) -> Result<Response, ApiError> {
     let files = uploads(request, "model.json").await?;
+    let Query(query) = query.map_err(super::api::query_error)?;
     let name = query.name.unwrap_or_else(|| "bridge model".to_owned());
     let damping =
         crate::input::modal_report::damping_from(query.damping_ratio, query.rayleigh.as_deref())
@@ -251,38 +335,169 @@ pub async fn create_bridge_model(
     Ok((
         StatusCode::CREATED,
         [(header::LOCATION, location)],
-        Json(match viaduct {
-            Some(report) => json!({"bridge_model": info, "warnings": warnings, "viaduct": report}),
-            None => json!({"bridge_model": info, "warnings": warnings}),
+        Json(BridgeModelCreated {
+            bridge_model: info,
+            warnings,
+            viaduct,
         }),
     )
         .into_response())
+}
+
+/// A modal bridge model as `POST /v1/bridge-models` takes it: a viaduct for the built-in
+/// FE model to build, or the modes of your FE model.
+#[derive(Deserialize, utoipa::ToSchema)]
+#[serde(untagged)]
+pub enum BridgeModelRequest {
+    /// `{"viaduct": SPEC}`: the built-in FE model builds and solves it.
+    Viaduct(ViaductRequest),
+    /// The modes of an FE model.
+    Modal(ModalModel),
+}
+
+/// A viaduct to build.
+#[derive(Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ViaductRequest {
+    /// The viaduct (docs/inputs.md).
+    pub viaduct: crate::viaduct::ViaductSpec,
+}
+
+/// A stored bridge model, as its upload answers.
+#[derive(Serialize, utoipa::ToSchema)]
+pub struct BridgeModelCreated {
+    /// The listing.
+    pub bridge_model: BridgeModelInfo,
+    /// Whether the modes miss a significant share of the effective mass.
+    pub warnings: Vec<String>,
+    /// For a viaduct: the eigen-solution's report.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub viaduct: Option<crate::viaduct::ViaductReport>,
+}
+
+/// A stored bridge model with its modes.
+#[derive(Serialize, utoipa::ToSchema)]
+pub struct BridgeModelOut {
+    /// The listing.
+    pub bridge_model: BridgeModelInfo,
+    /// Its modes, as stored.
+    pub modes: Vec<ModeSummary>,
+}
+
+/// One mode of a stored model.
+#[derive(Serialize, utoipa::ToSchema)]
+pub struct ModeSummary {
+    /// Natural period [s].
+    pub period_s: f64,
+    /// Damping ratio [-].
+    pub damping_ratio: f64,
+}
+
+/// The stored model of a row.
+fn unpack(row: &sqlx::any::AnyRow) -> Result<ModalModel, sqlx::Error> {
+    let packed: Vec<u8> = row.get("model");
+    let text = zstd::decode_all(packed.as_slice()).map_err(|e| sqlx::Error::Decode(e.into()))?;
+    serde_json::from_slice(&text).map_err(|e| sqlx::Error::Decode(e.into()))
+}
+
+/// The listing of a row and its model.
+fn model_info(row: &sqlx::any::AnyRow, model: &ModalModel) -> BridgeModelInfo {
+    BridgeModelInfo {
+        id: row.get("id"),
+        name: row.get("name"),
+        created_at: row.get("created_at"),
+        bridge_id: row.get("bridge_id"),
+        modes: row.get("modes"),
+        nodes: row.get("nodes"),
+        total_mass_kg: row.get("total_mass_kg"),
+        effective_mass_share: model.effective_mass_share(None),
+    }
+}
+
+/// A page of bridge models.
+#[derive(Serialize, utoipa::ToSchema)]
+pub struct BridgeModelPage {
+    /// The bridge models, oldest first.
+    pub items: Vec<BridgeModelInfo>,
+    /// The cursor of the next page (`after=`); null on the last.
+    pub next_after: Option<String>,
+}
+
+/// `GET /v1/bridge-models`: a page, oldest first.
+#[utoipa::path(get, path = "/v1/bridge-models", tag = "bridges",
+    params(super::paging::PageQuery),
+    responses(
+        (status = 200, description = "A page of your bridge models, oldest first; `next_after` is the cursor of the next page (null on the last)", body = BridgeModelPage),
+    ))]
+pub async fn list_bridge_models(
+    State(state): State<ApiState>,
+    Tenant(tenant): Tenant,
+    query: Result<Query<super::paging::PageQuery>, QueryRejection>,
+) -> Result<Json<BridgeModelPage>, ApiError> {
+    let Query(q) = query.map_err(super::api::query_error)?;
+    let limit = q.limit()?;
+    let items = state
+        .shared
+        .store
+        .list_bridge_models(&tenant, q.after.as_deref(), limit)
+        .await?;
+    let next_after = super::paging::next_after(&items, limit, |i| i.id.clone());
+    Ok(Json(BridgeModelPage { items, next_after }))
+}
+
+/// `DELETE /v1/bridge-models/{id}`.
+#[utoipa::path(delete, path = "/v1/bridge-models/{id}", tag = "bridges",
+    params(("id" = String, Path, description = "The bridge model's id")),
+    responses(
+        (status = 204, description = "Deleted; its bridge (node table) and the responses computed from it stay"),
+        (status = 404, description = "No such bridge model", body = super::openapi::Problem, content_type = "application/problem+json"),
+        (status = 409, description = "A queued or running deck-response job uses it (the problem names them)", body = super::openapi::Problem, content_type = "application/problem+json"),
+    ))]
+pub async fn delete_bridge_model(
+    State(state): State<ApiState>,
+    Tenant(tenant): Tenant,
+    Path(id): Path<String>,
+) -> Result<Response, ApiError> {
+    match state.shared.store.delete_bridge_model(&tenant, &id).await? {
+        None => Err(ApiError::NotFound(format!("no bridge model {id}"))),
+        Some(jobs) if !jobs.is_empty() => Err(ApiError::Conflict(format!(
+            "bridge model {id} is used by the queued or running deck-response jobs {}: cancel them or wait for them to end",
+            jobs.join(", ")
+        ))),
+        Some(_) => Ok(StatusCode::NO_CONTENT.into_response()),
+    }
 }
 
 /// `GET /v1/bridge-models/{id}`.
 #[utoipa::path(get, path = "/v1/bridge-models/{id}", tag = "bridges",
     params(("id" = String, Path, description = "The bridge model's id")),
     responses(
-        (status = 200, description = "The model's listing and the periods and damping ratios of its modes", body = Object),
+        (status = 200, description = "The model's listing and the periods and damping ratios of its modes", body = BridgeModelOut),
         (status = 404, description = "No such bridge model", body = super::openapi::Problem, content_type = "application/problem+json"),
     ))]
 pub async fn get_bridge_model(
     State(state): State<ApiState>,
     Tenant(tenant): Tenant,
     Path(id): Path<String>,
-) -> Result<Json<serde_json::Value>, ApiError> {
+) -> Result<Json<BridgeModelOut>, ApiError> {
     let (info, model) = state
         .shared
         .store
         .bridge_model(&tenant, &id)
         .await?
         .ok_or_else(|| ApiError::NotFound(format!("no bridge model {id}")))?;
-    let modes: Vec<_> = model
+    let modes = model
         .modes
         .iter()
-        .map(|m| json!({"period_s": m.period_s, "damping_ratio": m.damping_ratio}))
+        .map(|m| ModeSummary {
+            period_s: m.period_s,
+            damping_ratio: m.damping_ratio,
+        })
         .collect();
-    Ok(Json(json!({"bridge_model": info, "modes": modes})))
+    Ok(Json(BridgeModelOut {
+        bridge_model: info,
+        modes,
+    }))
 }
 
 /// `POST /v1/bridge-models/{id}/responses`: the deck's response to a stored ground motion,
@@ -512,33 +727,26 @@ pub(super) async fn run_response_job(
 #[utoipa::path(get, path = "/v1/response-jobs/{id}", tag = "bridges",
     params(("id" = String, Path, description = "The job's id")),
     responses(
-        (status = 200, description = "`job` (state, attempts, error); once succeeded, `bridge_response` (its listing: the id is the job's) and `notes` (modes used, their effective mass, warnings)", body = Object),
+        (status = 200, description = "The job (state, attempts, error), as every job endpoint answers it; once succeeded, `notes` (modes used, their effective mass, warnings) and `links.bridge_response`, the computed response (its id is the job's)", body = super::api::JobOut),
         (status = 404, description = "No such deck-response job (or another tenant's)", body = super::openapi::Problem, content_type = "application/problem+json"),
     ))]
 pub async fn get_response_job(
     State(state): State<ApiState>,
     Tenant(tenant): Tenant,
     Path(id): Path<String>,
-) -> Result<Json<serde_json::Value>, ApiError> {
+) -> Result<Json<super::api::JobOut>, ApiError> {
     let job = response_job(&state, &id, &tenant).await?;
     if job.state != JobState::Succeeded {
-        return Ok(Json(json!({"job": super::api::job_out(job)})));
+        return Ok(Json(super::api::job_out(job)));
     }
     let run = state.shared.store.runs(&id).await?;
     let summary: serde_json::Value = run
         .first()
         .and_then(|s| serde_json::from_str(s).ok())
         .unwrap_or_default();
-    let response = state
-        .shared
-        .store
-        .bridge_response(&id)
-        .await?
-        .map(|(info, _)| info);
-    Ok(Json(
-        json!({"job": super::api::job_out(job), "bridge_response": response,
-                   "notes": summary["notes"]}),
-    ))
+    let mut out = super::api::job_out(job);
+    out.notes = Some(serde_json::from_value(summary["notes"].clone()).unwrap_or_default());
+    Ok(Json(out))
 }
 
 /// `POST /v1/response-jobs/{id}/cancel`: stops a deck-response job.

@@ -37,8 +37,17 @@ pub struct BridgeOut {
     /// The bridge.
     pub bridge: BridgeInfo,
     /// Its deck nodes, by increasing chainage.
-    #[schema(value_type = Vec<Object>, example = json!([{"id": "1001", "chainage_m": 0.0}, {"id": "1002", "chainage_m": 14.6}]))]
+    #[schema(example = json!([{"id": "1001", "chainage_m": 0.0}, {"id": "1002", "chainage_m": 14.6}]))]
     pub deck_nodes: Vec<DeckNode>,
+}
+
+/// A page of bridges.
+#[derive(Debug, Serialize, utoipa::ToSchema)]
+pub struct BridgePage {
+    /// The bridges, oldest first.
+    pub items: Vec<BridgeInfo>,
+    /// The cursor of the next page (`after=`); null on the last.
+    pub next_after: Option<String>,
 }
 
 /// Query of `POST /v1/bridges`.
@@ -99,11 +108,21 @@ impl Store {
         Ok(info)
     }
 
-    /// The tenant's bridges, oldest first.
-    pub async fn bridges(&self, tenant: &str) -> Result<Vec<BridgeInfo>, sqlx::Error> {
+    /// A page of the tenant's bridges, oldest first, after the bridge `after`.
+    pub async fn bridges(
+        &self,
+        tenant: &str,
+        after: Option<&str>,
+        limit: i64,
+    ) -> Result<Vec<BridgeInfo>, sqlx::Error> {
         let rows = sqlx::query(
-            "SELECT id, name, created_at, nodes, length_m FROM bridges WHERE tenant = $1 ORDER BY created_at, id",
+            "SELECT id, name, created_at, nodes, length_m FROM bridges
+             WHERE tenant = $3
+               AND ($1 IS NULL OR (created_at, id) > (SELECT created_at, id FROM bridges WHERE id = $1 AND tenant = $3))
+             ORDER BY created_at, id LIMIT $2",
         )
+        .bind(after)
+        .bind(limit)
         .bind(tenant)
         .fetch_all(self.pool())
         .await?;
@@ -127,6 +146,68 @@ impl Store {
     }
 }
 
+impl Store {
+    /// Deletes one of the tenant's bridges unless bridge responses or models use it:
+    /// `Ok(None)` when there was none, `Ok(Some(users))` naming them (nothing deleted),
+    /// `Ok(Some([]))` when deleted.
+    pub async fn delete_bridge(
+        &self,
+        tenant: &str,
+        id: &str,
+    ) -> Result<Option<Vec<String>>, sqlx::Error> {
+        let mut tx = self.pool().begin().await?;
+        let exists: Option<String> =
+            sqlx::query_scalar("SELECT id FROM bridges WHERE tenant = $1 AND id = $2")
+                .bind(tenant)
+                .bind(id)
+                .fetch_optional(&mut *tx)
+                .await?;
+        if exists.is_none() {
+            return Ok(None);
+        }
+        let users: Vec<String> = sqlx::query_scalar(
+            "SELECT 'bridge model ' || id FROM bridge_models WHERE bridge_id = $1
+             UNION SELECT 'bridge response ' || id FROM bridge_responses WHERE bridge_id = $1
+             ORDER BY 1 LIMIT 10",
+        )
+        .bind(id)
+        .fetch_all(&mut *tx)
+        .await?;
+        if !users.is_empty() {
+            return Ok(Some(users));
+        }
+        sqlx::query("DELETE FROM bridges WHERE id = $1")
+            .bind(id)
+            .execute(&mut *tx)
+            .await?;
+        tx.commit().await?;
+        Ok(Some(Vec::new()))
+    }
+}
+
+/// `DELETE /v1/bridges/{id}`: refused while bridge responses or models use it.
+#[utoipa::path(delete, path = "/v1/bridges/{id}", tag = "bridges",
+    params(("id" = String, Path, description = "The bridge's id")),
+    responses(
+        (status = 204, description = "Deleted"),
+        (status = 404, description = "No such bridge", body = super::openapi::Problem, content_type = "application/problem+json"),
+        (status = 409, description = "Bridge responses or bridge models use its node table (the problem names them): delete those first", body = super::openapi::Problem, content_type = "application/problem+json"),
+    ))]
+pub async fn delete_bridge(
+    State(state): State<ApiState>,
+    Tenant(tenant): Tenant,
+    Path(id): Path<String>,
+) -> Result<Response, ApiError> {
+    match state.shared.store.delete_bridge(&tenant, &id).await? {
+        None => Err(ApiError::NotFound(format!("no bridge {id}"))),
+        Some(users) if !users.is_empty() => Err(ApiError::Conflict(format!(
+            "bridge {id} is used by {}: delete them first",
+            users.join(", ")
+        ))),
+        Some(_) => Ok(StatusCode::NO_CONTENT.into_response()),
+    }
+}
+
 fn bridge_info(r: &sqlx::any::AnyRow) -> BridgeInfo {
     BridgeInfo {
         id: r.get("id"),
@@ -140,19 +221,27 @@ fn bridge_info(r: &sqlx::any::AnyRow) -> BridgeInfo {
 /// `POST /v1/bridges`: the body is the deck node table.
 #[utoipa::path(post, path = "/v1/bridges", tag = "bridges",
     params(NewBridgeQuery),
-    request_body(content = String, content_type = "text/plain",
-        description = "The deck node table: `node,chainage_m` lines (CSV, whitespace or JSON as docs/inputs.md describes), by increasing chainage",
-        example = "node,chainage_m\n1001,0\n1002,14.6\n1003,29.2\n"),
+    request_body(content = super::forms::RawFile, content_type = "application/octet-stream",
+        description = "The deck node table as the body: `node,chainage_m` lines (CSV, whitespace or JSON as docs/inputs.md describes), by increasing chainage; any media type but multipart is read as the table"),
     responses(
         (status = 201, description = "Stored; `Location` names it", body = BridgeOut),
         (status = 400, description = "The table cannot be read (the problem names the line)", body = super::openapi::Problem, content_type = "application/problem+json"),
+        (status = 413, description = "The table is larger than 2 MB", body = super::openapi::Problem, content_type = "application/problem+json"),
     ))]
 pub async fn create_bridge(
     State(state): State<ApiState>,
     Tenant(tenant): Tenant,
-    Query(query): Query<NewBridgeQuery>,
-    body: String,
+    query: Result<Query<NewBridgeQuery>, axum::extract::rejection::QueryRejection>,
+    body: Result<String, axum::extract::rejection::StringRejection>,
 ) -> Result<Response, ApiError> {
+    let Query(query) = query.map_err(super::api::query_error)?;
+    let body = body.map_err(|e| {
+        if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
+            ApiError::TooLarge(format!("a node table is at most 2 MB: {}", e.body_text()))
+        } else {
+            ApiError::BadRequest(format!("request body: {}", e.body_text()))
+        }
+    })?;
     let name = query.name.unwrap_or_else(|| "bridge".to_owned());
     let file = format!("{name}.nodes");
     let nodes = read_node_table(&body, &file).map_err(|e| ApiError::BadRequest(e.to_string()))?;
@@ -173,14 +262,26 @@ pub async fn create_bridge(
         .into_response())
 }
 
-/// `GET /v1/bridges`.
+/// `GET /v1/bridges`: a page, oldest first.
 #[utoipa::path(get, path = "/v1/bridges", tag = "bridges",
-    responses((status = 200, description = "Your bridges, oldest first", body = [BridgeInfo])))]
+    params(super::paging::PageQuery),
+    responses(
+        (status = 200, description = "A page of your bridges, oldest first; `next_after` is the cursor of the next page (null on the last)", body = BridgePage),
+        (status = 400, description = "`limit` out of range", body = super::openapi::Problem, content_type = "application/problem+json"),
+    ))]
 pub async fn list_bridges(
     State(state): State<ApiState>,
     Tenant(tenant): Tenant,
-) -> Result<Json<Vec<BridgeInfo>>, ApiError> {
-    Ok(Json(state.shared.store.bridges(&tenant).await?))
+    Query(q): Query<super::paging::PageQuery>,
+) -> Result<Json<BridgePage>, ApiError> {
+    let limit = q.limit()?;
+    let items = state
+        .shared
+        .store
+        .bridges(&tenant, q.after.as_deref(), limit)
+        .await?;
+    let next_after = super::paging::next_after(&items, limit, |b| b.id.clone());
+    Ok(Json(BridgePage { items, next_after }))
 }
 
 /// `GET /v1/bridges/{id}`.

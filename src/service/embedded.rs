@@ -63,7 +63,8 @@ pub async fn ensure(store: &Store) -> Result<bool, String> {
     let started = std::time::Instant::now();
     let (example, measures, deck, response_source) = tokio::task::spawn_blocking(|| {
         let example = build_example()?;
-        let measures = deck_axes_measures(&example.ground);
+        let measures =
+            serde_json::to_value(deck_axes_measures(&example.ground)).map_err(|e| e.to_string())?;
         let (deck, source) = stored_response(
             &example.deck,
             &example.ground,

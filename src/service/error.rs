@@ -15,15 +15,24 @@ pub enum ApiError {
     /// 401: no API key, or an unknown one.
     #[error("{0}")]
     Unauthorized(String),
+    /// 403: the key may not do this (managing keys needs an admin key).
+    #[error("{0}")]
+    Forbidden(String),
     /// 404: no such resource.
     #[error("{0}")]
     NotFound(String),
+    /// 405: the path does not take this method.
+    #[error("{0}")]
+    MethodNotAllowed(String),
     /// 409: the resource is not in a state that allows this.
     #[error("{0}")]
     Conflict(String),
     /// 413: the request body is larger than the upload limit.
     #[error("{0}")]
     TooLarge(String),
+    /// 415: the body's media type is not one the endpoint reads.
+    #[error("{0}")]
+    UnsupportedMediaType(String),
     /// 503: the queue is full; retry after the given seconds.
     #[error("the job queue is full ({0} jobs waiting); retry later")]
     QueueFull(u64),
@@ -33,6 +42,26 @@ pub enum ApiError {
     /// 500: something on our side; the cause is logged, not echoed.
     #[error("internal error")]
     Internal(String),
+}
+
+/// A problem document of `status` whose title is the status's reason phrase.
+pub fn problem(status: StatusCode, detail: String) -> Response {
+    problem_titled(status, status.canonical_reason().unwrap_or("Error"), detail)
+}
+
+fn problem_titled(status: StatusCode, title: &str, detail: String) -> Response {
+    let body = Problem {
+        kind: "about:blank".into(),
+        title: title.into(),
+        status: status.as_u16(),
+        detail,
+    };
+    (
+        status,
+        [(header::CONTENT_TYPE, "application/problem+json")],
+        serde_json::to_string(&body).unwrap_or_default(),
+    )
+        .into_response()
 }
 
 impl From<sqlx::Error> for ApiError {
@@ -46,9 +75,14 @@ impl IntoResponse for ApiError {
         let (status, title) = match &self {
             ApiError::BadRequest(_) => (StatusCode::BAD_REQUEST, "Bad request"),
             ApiError::Unauthorized(_) => (StatusCode::UNAUTHORIZED, "Unauthorized"),
+            ApiError::Forbidden(_) => (StatusCode::FORBIDDEN, "Forbidden"),
             ApiError::NotFound(_) => (StatusCode::NOT_FOUND, "Not found"),
+            ApiError::MethodNotAllowed(_) => (StatusCode::METHOD_NOT_ALLOWED, "Method not allowed"),
             ApiError::Conflict(_) => (StatusCode::CONFLICT, "Conflict"),
             ApiError::TooLarge(_) => (StatusCode::PAYLOAD_TOO_LARGE, "Payload too large"),
+            ApiError::UnsupportedMediaType(_) => {
+                (StatusCode::UNSUPPORTED_MEDIA_TYPE, "Unsupported media type")
+            }
             ApiError::QueueFull(_) => (StatusCode::SERVICE_UNAVAILABLE, "Queue full"),
             ApiError::Overloaded(_) => (StatusCode::SERVICE_UNAVAILABLE, "Overloaded"),
             ApiError::Internal(e) => {
@@ -56,18 +90,7 @@ impl IntoResponse for ApiError {
                 (StatusCode::INTERNAL_SERVER_ERROR, "Internal error")
             }
         };
-        let body = Problem {
-            kind: "about:blank".into(),
-            title: title.into(),
-            status: status.as_u16(),
-            detail: self.to_string(),
-        };
-        let mut response = (
-            status,
-            [(header::CONTENT_TYPE, "application/problem+json")],
-            serde_json::to_string(&body).unwrap_or_default(),
-        )
-            .into_response();
+        let mut response = problem_titled(status, title, self.to_string());
         if matches!(self, ApiError::Unauthorized(_)) {
             response.headers_mut().insert(
                 header::WWW_AUTHENTICATE,

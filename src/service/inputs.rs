@@ -259,6 +259,67 @@ impl Store {
         })
     }
 
+    /// A page of the tenant's bridge responses, oldest first, after the response `after`.
+    pub async fn list_bridge_responses(
+        &self,
+        tenant: &str,
+        after: Option<&str>,
+        limit: i64,
+    ) -> Result<Vec<BridgeResponseInfo>, sqlx::Error> {
+        let rows = sqlx::query(
+            "SELECT id, name, created_at, ground_motion_id, bridge_id, dt_s, steps, nodes, has_torsion FROM bridge_responses
+             WHERE tenant = $3
+               AND ($1 IS NULL OR (created_at, id) > (SELECT created_at, id FROM bridge_responses WHERE id = $1 AND tenant = $3))
+             ORDER BY created_at, id LIMIT $2",
+        )
+        .bind(after)
+        .bind(limit)
+        .bind(tenant)
+        .fetch_all(self.pool())
+        .await?;
+        Ok(rows.iter().map(br_info).collect())
+    }
+
+    /// Deletes a bridge response unless a queued or running job uses it: `Ok(None)` when
+    /// there was none, `Ok(Some(users))` naming the jobs that use it (nothing deleted),
+    /// `Ok(Some([]))` when deleted. Ended jobs keep their results.
+    pub async fn delete_bridge_response(
+        &self,
+        id: &str,
+    ) -> Result<Option<Vec<String>>, sqlx::Error> {
+        let mut tx = self.pool().begin().await?;
+        let exists: Option<String> =
+            sqlx::query_scalar("SELECT id FROM bridge_responses WHERE id = $1")
+                .bind(id)
+                .fetch_optional(&mut *tx)
+                .await?;
+        if exists.is_none() {
+            return Ok(None);
+        }
+        let users: Vec<String> = sqlx::query_scalar(
+            "SELECT id FROM jobs WHERE bridge_response_id = $1 AND state IN ('queued', 'running')
+             UNION SELECT j.id FROM job_inputs i JOIN jobs j ON j.id = i.job_id
+                   WHERE i.bridge_response_id = $1 AND j.state IN ('queued', 'running')
+             ORDER BY 1 LIMIT 10",
+        )
+        .bind(id)
+        .fetch_all(&mut *tx)
+        .await?;
+        if !users.is_empty() {
+            return Ok(Some(users));
+        }
+        sqlx::query("UPDATE jobs SET bridge_response_id = NULL WHERE bridge_response_id = $1")
+            .bind(id)
+            .execute(&mut *tx)
+            .await?;
+        sqlx::query("DELETE FROM bridge_responses WHERE id = $1")
+            .bind(id)
+            .execute(&mut *tx)
+            .await?;
+        tx.commit().await?;
+        Ok(Some(Vec::new()))
+    }
+
     /// One bridge response's listing and source (JSON text).
     pub async fn bridge_response(
         &self,

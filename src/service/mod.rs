@@ -17,9 +17,13 @@ pub mod bridge_models;
 pub mod bridges;
 pub mod embedded;
 pub mod error;
+pub mod forms;
 pub mod inputs;
+pub mod jobs;
+pub mod keys;
 pub mod metrics;
 pub mod openapi;
+pub mod paging;
 pub mod queue;
 pub mod request;
 pub mod signals;
@@ -277,12 +281,41 @@ fn cors_origins(origins: &[String]) -> Result<Vec<axum::http::HeaderValue>, Stri
 }
 
 /// Creates an API key for `tenant` in `database` and returns it.
-pub async fn create_key(database: &Database, name: &str, tenant: &str) -> Result<String, String> {
+pub async fn create_key(database: &Database, new: &auth::NewKey) -> Result<String, String> {
     let store = Store::open(database).await?;
     store
-        .create_key(name, tenant)
+        .create_key(new)
         .await
+        .map(|(key, _)| key)
         .map_err(|e| e.to_string())
+}
+
+/// Every key of the service's database (`quakedrive keys list`), oldest first.
+pub async fn list_keys(database: &Database) -> Result<Vec<auth::KeyInfo>, String> {
+    let store = Store::open(database).await?;
+    let mut all = Vec::new();
+    loop {
+        let after = all.last().map(|k: &auth::KeyInfo| k.id.clone());
+        let page = store
+            .list_keys(after.as_deref(), paging::MAX_LIMIT)
+            .await
+            .map_err(|e| e.to_string())?;
+        let full = page.len() as i64 == paging::MAX_LIMIT;
+        all.extend(page);
+        if !full {
+            return Ok(all);
+        }
+    }
+}
+
+/// Revokes the key `id` (`quakedrive keys revoke`): refused from the next request on.
+pub async fn revoke_key(database: &Database, id: &str) -> Result<auth::KeyInfo, String> {
+    let store = Store::open(database).await?;
+    store
+        .revoke_key(id)
+        .await
+        .map_err(|e| e.to_string())?
+        .ok_or_else(|| format!("no key {id} (`quakedrive keys list` shows the ids)"))
 }
 
 /// Installs the handlers of SIGTERM and Ctrl-C (SIGINT) now, so that a signal from this

@@ -60,9 +60,11 @@ impl Modify for BearerKeys {
     ),
     modifiers(&BearerKeys),
     security(("api_key" = [])),
-    components(schemas(Problem)),
+    components(schemas(Problem, super::jobs::JobKind)),
     tags(
         (name = "simulations", description = "Simulation jobs: submit, follow, cancel, read results"),
+        (name = "keys", description = "API keys (admin keys only): list, create, revoke"),
+        (name = "jobs", description = "Every job of yours, whatever its kind, listed and filtered"),
         (name = "studies", description = "Studies: many runs as one job (speed, origin and PGA sweeps, traffic snapshots), their curves, fragility and ranking"),
         (name = "ground-motions", description = "Earthquake records, with their intensity measures"),
         (name = "bridges", description = "Bridges (deck node tables) and their deck responses"),
@@ -74,8 +76,158 @@ pub struct ApiDoc;
 
 /// The complete document, as served and as committed in `openapi/openapi.json`.
 pub fn document() -> utoipa::openapi::OpenApi {
-    super::api::routes().split_for_parts().1
+    let mut api = super::api::routes().split_for_parts().1;
+    declare_common_errors(&mut api);
+    merge_flattened_objects(&mut api);
+    api
 }
+
+/// `#[serde(flatten)]` and newtype variants of tagged enums render as
+/// `allOf: [A, {own fields}]`. When A is closed (`additionalProperties: false`, from
+/// `deny_unknown_fields`) no object satisfies both branches, and generated clients
+/// reject such members of a union. Every `allOf` of objects becomes the one object it
+/// means: the properties and `required` of every branch, closed if a branch was.
+fn merge_flattened_objects(api: &mut utoipa::openapi::OpenApi) {
+    // The document is the code's own: failing to read it back is a bug, caught by the
+    // tests (every one builds the document).
+    let mut doc = serde_json::to_value(&*api).expect("the OpenAPI document serializes");
+    let schemas = doc["components"]["schemas"].clone();
+    merge_all_of(&mut doc, &schemas);
+    *api = serde_json::from_value(doc)
+        .unwrap_or_else(|e| panic!("the merged OpenAPI document reads back: {e}"));
+}
+
+fn merge_all_of(node: &mut serde_json::Value, schemas: &serde_json::Value) {
+    use serde_json::Value;
+    match node {
+        Value::Object(map) => {
+            for value in map.values_mut() {
+                merge_all_of(value, schemas);
+            }
+            let Some(Value::Array(parts)) = map.get("allOf") else {
+                return;
+            };
+            let resolved: Option<Vec<Value>> = parts
+                .iter()
+                .map(|p| match p["$ref"].as_str() {
+                    Some(r) => {
+                        let mut s = schemas[r.trim_start_matches("#/components/schemas/")].clone();
+                        merge_all_of(&mut s, schemas);
+                        Some(s)
+                    }
+                    None => Some(p.clone()),
+                })
+                .filter(|p| p.as_ref().is_some_and(|p| p["type"] == "object"))
+                .collect::<Option<Vec<_>>>()
+                .filter(|v| v.len() == parts.len());
+            let Some(resolved) = resolved else {
+                return;
+            };
+            let closed = resolved.iter().any(|p| p["additionalProperties"] == false);
+            let mut properties = serde_json::Map::new();
+            let mut required: Vec<Value> = Vec::new();
+            for part in &resolved {
+                if let Some(p) = part["properties"].as_object() {
+                    properties.extend(p.clone());
+                }
+                for r in part["required"].as_array().into_iter().flatten() {
+                    if !required.contains(r) {
+                        required.push(r.clone());
+                    }
+                }
+            }
+            map.remove("allOf");
+            map.insert("type".into(), "object".into());
+            map.insert("properties".into(), Value::Object(properties));
+            if !required.is_empty() {
+                map.insert("required".into(), Value::Array(required));
+            }
+            if closed {
+                map.insert("additionalProperties".into(), false.into());
+            }
+        }
+        Value::Array(items) => {
+            for item in items {
+                merge_all_of(item, schemas);
+            }
+        }
+        _ => {}
+    }
+}
+
+/// The errors every operation can give, declared where the router adds them (a
+/// `#[openapi(modifiers)]` would run before the routes exist): under `/v1`, the key
+/// (`security` on the operation itself, which generated clients read, and 401); 400
+/// where there is a parameter or a body (a query or path that does not parse); 413 and
+/// 415 where there is a body; 503 everywhere (the server sheds load beyond its limits).
+fn declare_common_errors(api: &mut utoipa::openapi::OpenApi) {
+    use utoipa::openapi::security::SecurityRequirement;
+    use utoipa::openapi::{Ref, RefOr};
+
+    let components = api.components.get_or_insert_with(Default::default);
+    for (name, status, what) in COMMON_ERRORS {
+        components.responses.insert(
+            (*name).to_owned(),
+            RefOr::T(
+                utoipa::openapi::ResponseBuilder::new()
+                    .description(*what)
+                    .content(
+                        "application/problem+json",
+                        utoipa::openapi::ContentBuilder::new()
+                            .schema(Some(Ref::from_schema_name("Problem")))
+                            .build(),
+                    )
+                    .build(),
+            ),
+        );
+        let _ = status;
+    }
+    for (path, item) in api.paths.paths.iter_mut() {
+        let secured = path.starts_with("/v1");
+        let operations = [
+            item.get.as_mut(),
+            item.put.as_mut(),
+            item.post.as_mut(),
+            item.delete.as_mut(),
+            item.patch.as_mut(),
+        ];
+        for op in operations.into_iter().flatten() {
+            let responses = &mut op.responses.responses;
+            let mut add = |code: &str, name: &str| {
+                responses
+                    .entry(code.to_owned())
+                    .or_insert_with(|| RefOr::Ref(Ref::from_response_name(name)));
+            };
+            if secured {
+                add("401", "Unauthorized");
+                op.security = Some(vec![SecurityRequirement::new(
+                    "api_key",
+                    Vec::<String>::new(),
+                )]);
+            }
+            let has_params = op.parameters.as_ref().is_some_and(|p| !p.is_empty());
+            if has_params || op.request_body.is_some() {
+                add("400", "BadRequest");
+            }
+            if let Some(body) = &op.request_body {
+                add("413", "PayloadTooLarge");
+                if body.content.contains_key("application/json") {
+                    add("415", "UnsupportedMediaType");
+                }
+            }
+            add("503", "Overloaded");
+        }
+    }
+}
+
+/// The shared error responses: name, status, description.
+const COMMON_ERRORS: &[(&str, u16, &str)] = &[
+    ("BadRequest", 400, "A parameter, the path or the body is malformed or out of range; the problem names it"),
+    ("Unauthorized", 401, "No API key, or an unknown, revoked or expired one"),
+    ("PayloadTooLarge", 413, "The body is larger than the server accepts (2 MB for JSON, `--upload-limit-mib` for uploads)"),
+    ("UnsupportedMediaType", 415, "The body is not `application/json`"),
+    ("Overloaded", 503, "The server is at its limit of requests, uploads or queued jobs; retry after `Retry-After` seconds"),
+];
 
 /// [`document`] as the pretty JSON committed in the repository (with a final newline).
 pub fn document_json() -> String {

@@ -59,9 +59,12 @@ pub use crate::study::VehicleSpec;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct VehicleRun {
+    /// Your name for this run (a plate, a detector's vehicle id), echoed in the result.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(max_length = 200)]
+    pub label: Option<String>,
     /// The vehicle: `"car"`, `"bus"`, `"truck"`, one of your vehicles' id or name, or an
     /// object with every parameter (as `GET /v1/vehicles` shows them).
-    #[schema(value_type = Value, example = json!("car"))]
     pub vehicle: VehicleSpec,
     /// Origin chainage of the centre of gravity [m] (or `origin_node`).
     #[serde(default)]
@@ -73,7 +76,6 @@ pub struct VehicleRun {
     pub speed_m_s: f64,
     /// Direction of travel: `increasing_chainage` (default) or `decreasing_chainage`.
     #[serde(default)]
-    #[schema(value_type = String, example = "increasing_chainage")]
     pub travel: Travel,
     /// Lateral position of the lane on the deck, +Y [m] (default 0).
     #[serde(default)]
@@ -88,12 +90,10 @@ pub struct VehicleRun {
     /// `{"kind": "after_ground_pga", "duration_s": 5}` or
     /// `{"kind": "explicit", "start_s": 2, "end_s": 12}`.
     #[serde(default)]
-    #[schema(value_type = Option<Object>)]
     pub window: Option<SummaryWindow>,
     /// A driver who brakes to a stop (beyond the paper; default none: the speed is held):
     /// `{"reaction_time_s": 1.0, "deceleration_m_s2": 4.0}`.
     #[serde(default)]
-    #[schema(value_type = Option<Object>)]
     pub driver: Option<crate::sim::DriverBraking>,
 }
 
@@ -157,11 +157,14 @@ pub struct SimulationRequest {
     pub vehicles: Vec<VehicleRun>,
     /// Solver settings (default: time step 0.0025 s; see docs/model.md).
     #[serde(default)]
-    #[schema(value_type = Option<Object>)]
     pub solver: Option<SolverOptions>,
     /// Time histories to keep for every run (default: none, summaries only).
     #[serde(default)]
     pub history: Option<HistorySpec>,
+    /// Lane width for the lane limit (lane width - vehicle width) / 2 of each run's
+    /// measures [m], 2 to 10 (default 3.5).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lane_width_m: Option<f64>,
 }
 
 impl SimulationRequest {
@@ -176,6 +179,13 @@ impl SimulationRequest {
         }
         let options = self.solver.unwrap_or_default();
         options.validate().map_err(|e| e.to_string())?;
+        if let Some(w) = self.lane_width_m {
+            if !(w.is_finite() && (2.0..=10.0).contains(&w)) {
+                return Err(format!(
+                    "lane_width_m = {w}: give a lane width of 2 to 10 m"
+                ));
+            }
+        }
         if let Some(h) = &self.history {
             h.request()?;
         }
@@ -184,6 +194,9 @@ impl SimulationRequest {
             .enumerate()
             .map(|(i, run)| {
                 let at = |e: String| format!("vehicles[{i}]: {e}");
+                if run.label.as_ref().is_some_and(|l| l.chars().count() > 200) {
+                    return Err(at("label: at most 200 characters".into()));
+                }
                 let vehicle = match &run.vehicle {
                     VehicleSpec::Preset(name) => Preset::from_name(name)
                         .map(VehicleParams::preset)

@@ -26,7 +26,7 @@ pub struct NewJob<'a> {
 }
 
 /// Where a job is in its life.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, utoipa::ToSchema)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum JobState {
     /// Accepted, waiting for a worker.
@@ -42,6 +42,17 @@ pub enum JobState {
 }
 
 impl JobState {
+    /// The state as stored and answered (`queued`, `running` ...).
+    pub fn name(self) -> &'static str {
+        match self {
+            JobState::Queued => "queued",
+            JobState::Running => "running",
+            JobState::Succeeded => "succeeded",
+            JobState::Failed => "failed",
+            JobState::Cancelled => "cancelled",
+        }
+    }
+
     fn parse(text: &str) -> JobState {
         match text {
             "queued" => JobState::Queued,
@@ -95,12 +106,26 @@ pub struct Job {
 /// Now, as RFC 3339 text in UTC with microseconds always written, so that the text
 /// order of stored times is their time order.
 pub fn now_rfc3339() -> String {
+    rfc3339(time::OffsetDateTime::now_utc())
+}
+
+/// A time as stored: RFC 3339 in UTC with microseconds always written.
+pub fn rfc3339(t: time::OffsetDateTime) -> String {
     const FORMAT: &[time::format_description::BorrowedFormatItem<'static>] = time::macros::format_description!(
         "[year]-[month]-[day]T[hour]:[minute]:[second].[subsecond digits:6]Z"
     );
-    time::OffsetDateTime::now_utc()
+    t.to_offset(time::UtcOffset::UTC)
         .format(FORMAT)
         .unwrap_or_default()
+}
+
+/// Parses an RFC 3339 time into the stored form; `what` names it in the error.
+pub fn parse_rfc3339(what: &str, text: &str) -> Result<String, String> {
+    time::OffsetDateTime::parse(text, &time::format_description::well_known::Rfc3339)
+        .map(rfc3339)
+        .map_err(|e| {
+            format!("{what} = `{text}`: not an RFC 3339 time such as 2026-12-18T09:30:00Z ({e})")
+        })
 }
 
 /// The tables of uploaded inputs.

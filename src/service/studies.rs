@@ -14,14 +14,13 @@ use axum::http::header;
 use axum::response::{IntoResponse, Response};
 use axum::Json;
 use serde::{Deserialize, Serialize};
-use serde_json::json;
 
 use super::api::{check_inputs, enqueue, find, job_out, json_error, ApiState, JobOut};
 use super::auth::Tenant;
 use super::error::ApiError;
 use super::queue::Claim;
 use super::request::FieldRef;
-use super::store::{Job, NewJob};
+use super::store::{Job, JobState, NewJob};
 use super::worker::{FieldError, Outcome, Shared};
 use crate::sim::{ExcitationField, RiskSummary, SolverOptions};
 use crate::study::{self, Axis, RunMeasures, StudyRun, StudySpec, VehicleSpec};
@@ -33,29 +32,25 @@ pub struct StudyRequest {
     /// The excitation fields (earthquakes), as a simulation's `field` (default: the
     /// bundled example). Sweeps and runs refer to them by index.
     #[serde(default = "example_only")]
-    #[schema(value_type = Vec<Object>)]
     pub fields: Vec<FieldRef>,
     /// Solver settings (default: time step 0.0025 s).
     #[serde(default)]
-    #[schema(value_type = Option<Object>)]
     pub solver: Option<SolverOptions>,
     /// Time histories of chosen runs (default none: summaries only):
     /// `{"runs": [0, 17], "decimation": 10, "channels": ["lat_disp_rel_m", ...]}`, read
     /// at `/v1/simulations/{id}/runs/{index}/history`.
     #[serde(skip_serializing_if = "Option::is_none")]
-    #[schema(value_type = Option<Object>)]
     pub history: Option<StudyHistory>,
     /// The study: `paper` (`fig6`, `speed_sweep`, `origin_sweep`), `paper_vehicles`,
     /// `sweeps` (products of `vehicles`, `speeds_m_s`, `origins`, `travels`,
     /// `lane_offsets_m`, `fields`, `pga`), `runs` (a traffic snapshot), `lane_width_m`,
     /// `window`, `duration_s`; docs/studies.md.
     #[serde(flatten)]
-    #[schema(value_type = Object)]
     pub spec: StudySpec,
 }
 
 /// Which runs of a study keep time histories.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct StudyHistory {
     /// Run indices (at most 100).
@@ -541,12 +536,71 @@ pub struct RunsQuery {
     limit: Option<i64>,
 }
 
+/// One finished run of a study: its coordinates, its measures and its risk summary.
+#[derive(Serialize, utoipa::ToSchema)]
+pub struct StudyRunOut {
+    /// Index of the run in the study.
+    pub run: i64,
+    /// The label of an explicit run (a traffic snapshot's vehicle).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub label: Option<String>,
+    /// The field (earthquake), by index in the study's `fields`.
+    pub field: usize,
+    /// The vehicle's name.
+    pub vehicle: String,
+    /// Intended speed [m/s].
+    pub speed_m_s: f64,
+    /// Where its centre of gravity started [m].
+    pub origin_chainage_m: f64,
+    /// Lateral position of its lane, +Y [m].
+    pub lane_offset_m: f64,
+    /// Direction of travel.
+    pub travel: crate::sim::Travel,
+    /// The PGA it ran under [m/s^2].
+    pub pga_m_s2: f64,
+    /// Factor on the record that gave that PGA [-].
+    pub excitation_scale: f64,
+    /// The headline measures against the lane limit.
+    pub measures: RunMeasures,
+    /// The whole risk summary.
+    pub summary: RiskSummary,
+}
+
+/// A page of a study's finished runs.
+#[derive(Serialize, utoipa::ToSchema)]
+pub struct StudyRunsPage {
+    /// The runs, by index.
+    pub runs: Vec<StudyRunOut>,
+    /// The cursor of the next page (`after=`); null on the last page so far.
+    pub next_after: Option<i64>,
+}
+
+fn run_out(i: i64, run: &StudyRun, summary: RiskSummary, lane_width_m: f64) -> StudyRunOut {
+    let s = &run.scenario;
+    StudyRunOut {
+        run: i,
+        label: run.label.clone(),
+        field: run.field,
+        vehicle: s.vehicle.name.clone(),
+        speed_m_s: s.speed_m_s,
+        origin_chainage_m: run.origin_chainage_m,
+        lane_offset_m: s.lane_offset_m,
+        travel: s.travel,
+        pga_m_s2: run.pga_m_s2,
+        excitation_scale: s.excitation_scale,
+        measures: RunMeasures::new(i as usize, &summary, s.vehicle.width_m, lane_width_m),
+        summary,
+    }
+}
+
 /// `GET /v1/studies/{id}/runs`: the finished runs, paged, while the study runs and after.
 #[utoipa::path(get, path = "/v1/studies/{id}/runs", tag = "studies",
     params(("id" = String, Path, description = "The study's id"), RunsQuery),
     responses(
-        (status = 200, description = "A page of finished runs in index order: each run's coordinates (field, vehicle, speed, origin, lane, travel, PGA), its measures and its risk summary; `next_after` is the next page's cursor (null on the last page so far). With `Accept: application/x-ndjson`, one run per line", body = Object,
-            example = json!({"runs": [{"run": 0, "field": 0, "vehicle": "car", "speed_m_s": 0.0, "origin_chainage_m": 0.0, "pga_m_s2": 3.4, "measures": {"max_lateral_displacement_m": 0.02, "margin_m": 0.58}, "summary": {}}], "next_after": 0})),
+        (status = 200, description = "A page of finished runs in index order: each run's coordinates (field, vehicle, speed, origin, lane, travel, PGA), its measures and its risk summary; `next_after` is the next page's cursor (null on the last page so far). With `Accept: application/x-ndjson`, one StudyRunOut per line", content(
+            (StudyRunsPage = "application/json"),
+            (String = "application/x-ndjson"))),
+        (status = 400, description = "`limit` or `after` out of range", body = super::openapi::Problem, content_type = "application/problem+json"),
         (status = 404, description = "No such study", body = super::openapi::Problem, content_type = "application/problem+json"),
     ))]
 pub async fn study_runs(
@@ -576,14 +630,7 @@ pub async fn study_runs(
         let Some(run) = runs.get(*i as usize) else {
             continue;
         };
-        let s = &run.scenario;
-        items.push(json!({
-            "run": i, "field": run.field, "vehicle": s.vehicle.name, "speed_m_s": s.speed_m_s,
-            "origin_chainage_m": run.origin_chainage_m, "lane_offset_m": s.lane_offset_m,
-            "travel": s.travel, "pga_m_s2": run.pga_m_s2, "excitation_scale": s.excitation_scale,
-            "measures": RunMeasures::new(*i as usize, &summary, s.vehicle.width_m, lane),
-            "summary": summary,
-        }));
+        items.push(run_out(*i, run, summary, lane));
     }
     let ndjson = headers
         .get(header::ACCEPT)
@@ -592,7 +639,9 @@ pub async fn study_runs(
     if ndjson {
         let mut text = String::new();
         for item in &items {
-            text.push_str(&item.to_string());
+            text.push_str(
+                &serde_json::to_string(item).map_err(|e| ApiError::Internal(e.to_string()))?,
+            );
             text.push('\n');
         }
         return Ok(([(header::CONTENT_TYPE, "application/x-ndjson")], text).into_response());
@@ -600,7 +649,11 @@ pub async fn study_runs(
     let next = (page.len() as i64 == limit)
         .then(|| page.last().map(|p| p.0))
         .flatten();
-    Ok(Json(json!({"runs": items, "next_after": next})).into_response())
+    Ok(Json(StudyRunsPage {
+        runs: items,
+        next_after: next,
+    })
+    .into_response())
 }
 
 /// Query of the curves of a study.
@@ -617,8 +670,7 @@ pub struct CurvesQuery {
 #[utoipa::path(get, path = "/v1/studies/{id}/curves", tag = "studies",
     params(("id" = String, Path, description = "The study's id"), CurvesQuery),
     responses(
-        (status = 200, description = "Every curve along the axis among the finished runs: per vehicle, field, direction, lane and the other coordinates, points with the measures (max lateral displacement, sliding onset, lift-off, load-transfer ratio, lane limit, margin)", body = Object,
-            example = json!({"curves": [{"axis": "speed_m_s", "vehicle": "car", "field": 0, "origin_chainage_m": 0.0, "points": [{"x": 0.0, "max_lateral_displacement_m": 0.01, "margin_m": 0.59}]}]})),
+        (status = 200, description = "Every curve along the axis among the finished runs: per vehicle, field, direction, lane and the other coordinates, points with the measures (max lateral displacement, sliding onset, lift-off, load-transfer ratio, lane limit, margin)", body = StudyCurves),
         (status = 400, description = "An unknown axis", body = super::openapi::Problem, content_type = "application/problem+json"),
         (status = 404, description = "No such study", body = super::openapi::Problem, content_type = "application/problem+json"),
     ))]
@@ -641,15 +693,83 @@ pub async fn study_curves(
     let (job, request, runs) = study_of(&state, &id, &tenant).await?;
     let done = measures(&state, &job, &request, &runs).await?;
     let curves = study::curves(&runs, &done, axis);
-    Ok(Json(json!({"state": job.state, "runs_done": done.len(), "runs_total": runs.len(), "curves": curves})).into_response())
+    Ok(Json(StudyCurves {
+        state: job.state,
+        runs_done: done.len(),
+        runs_total: runs.len(),
+        curves,
+    })
+    .into_response())
+}
+
+/// A study's curves along one axis.
+#[derive(Serialize, utoipa::ToSchema)]
+pub struct StudyCurves {
+    /// The study's state (curves grow while it runs).
+    pub state: JobState,
+    /// Runs finished and counted.
+    pub runs_done: usize,
+    /// Runs in the study.
+    pub runs_total: usize,
+    /// The curves.
+    pub curves: Vec<study::Curve>,
+}
+
+/// A study's fragility curves.
+#[derive(Serialize, utoipa::ToSchema)]
+pub struct StudyFragility {
+    /// The study's state.
+    pub state: JobState,
+    /// Runs finished and counted.
+    pub runs_done: usize,
+    /// Per vehicle and field.
+    pub fragility: Vec<study::FragilityCurve>,
+}
+
+/// One run of a ranking: its coordinates and measures.
+#[derive(Serialize, utoipa::ToSchema)]
+pub struct RankedRun {
+    /// The label of an explicit run (a traffic snapshot's vehicle).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub label: Option<String>,
+    /// The vehicle's name.
+    pub vehicle: String,
+    /// The field, by index.
+    pub field: usize,
+    /// Where its centre of gravity started [m].
+    pub origin_chainage_m: f64,
+    /// Intended speed [m/s].
+    pub speed_m_s: f64,
+    /// Lateral position of its lane, +Y [m].
+    pub lane_offset_m: f64,
+    /// Direction of travel.
+    pub travel: crate::sim::Travel,
+    /// Its measures (`run` is its index in the study).
+    #[serde(flatten)]
+    pub measures: RunMeasures,
+}
+
+/// A study's runs by risk.
+#[derive(Serialize, utoipa::ToSchema)]
+pub struct StudyRanking {
+    /// The study's state.
+    pub state: JobState,
+    /// The runs on the bridge during their summary window (every run, in a field
+    /// without a bridge), smallest margin to the lane limit first.
+    pub ranking: Vec<RankedRun>,
+    /// Indices of the ranked runs that exceed the lane limit.
+    pub exceeding: Vec<usize>,
+    /// The runs that were not on the bridge during their summary window (they had left
+    /// it or not reached it): ranked the same way, apart, never as the bridge's risk.
+    pub off_deck: Vec<RankedRun>,
 }
 
 /// `GET /v1/studies/{id}/fragility`.
 #[utoipa::path(get, path = "/v1/studies/{id}/fragility", tag = "studies",
     params(("id" = String, Path, description = "The study's id")),
     responses(
-        (status = 200, description = "Per vehicle and field, over the finished runs at two or more PGA levels: the lognormal fragility of leaving the lane fitted by maximum likelihood (median [m/s2], dispersion), or why no fit exists, and the observed fraction at each level", body = Object,
-            example = json!({"fragility": [{"vehicle": "bus", "field": 0, "runs": 70, "exceeded": 31, "fit": {"Ok": {"median": 6.1, "dispersion": 0.42, "log_likelihood": -30.2}}, "observed": [[1.0, 0.0, 10]]}]})),
+        (status = 200, description = "Per vehicle and field, over the finished runs at two or more PGA levels: the lognormal fragility of leaving the lane fitted by maximum likelihood (median PGA [m/s2], dispersion), or why no fit exists (`fit.status`), and the observed fraction at each level", body = StudyFragility,
+            example = json!({"state": "succeeded", "runs_done": 70, "fragility": [{"vehicle": "bus", "field": 0, "limit_state": "lateral displacement beyond the lane limit", "runs": 70, "exceeded": 31, "fit": {"status": "fitted", "median_pga_m_s2": 6.1, "dispersion": 0.42, "log_likelihood": -30.2}, "observed": [{"pga_m_s2": 1.0, "fraction": 0.0, "runs": 10}]}]})),
         (status = 404, description = "No such study", body = super::openapi::Problem, content_type = "application/problem+json"),
     ))]
 pub async fn study_fragility(
@@ -660,18 +780,19 @@ pub async fn study_fragility(
     let (job, request, runs) = study_of(&state, &id, &tenant).await?;
     let done = measures(&state, &job, &request, &runs).await?;
     let curves = study::fragility_curves(&runs, &done);
-    Ok(
-        Json(json!({"state": job.state, "runs_done": done.len(), "fragility": curves}))
-            .into_response(),
-    )
+    Ok(Json(StudyFragility {
+        state: job.state,
+        runs_done: done.len(),
+        fragility: curves,
+    })
+    .into_response())
 }
 
 /// `GET /v1/studies/{id}/ranking`: a traffic snapshot's answer.
 #[utoipa::path(get, path = "/v1/studies/{id}/ranking", tag = "studies",
     params(("id" = String, Path, description = "The study's id")),
     responses(
-        (status = 200, description = "The finished runs by risk, smallest margin to the lane limit first, and those that exceed it", body = Object,
-            example = json!({"ranking": [{"run": 3, "vehicle": "bus", "origin_chainage_m": 410.0, "speed_m_s": 22.0, "margin_m": -0.12, "exceeds_lane": true}], "exceeding": [3]})),
+        (status = 200, description = "The finished runs by risk, smallest margin to the lane limit first, and those that exceed it; runs that were not on the bridge during their window are ranked apart (`off_deck`)", body = StudyRanking),
         (status = 404, description = "No such study", body = super::openapi::Problem, content_type = "application/problem+json"),
     ))]
 pub async fn study_ranking(
@@ -681,31 +802,41 @@ pub async fn study_ranking(
 ) -> Result<Response, ApiError> {
     let (job, request, runs) = study_of(&state, &id, &tenant).await?;
     let done = measures(&state, &job, &request, &runs).await?;
-    let ranked: Vec<serde_json::Value> = study::ranking(&done)
-        .into_iter()
-        .map(|m| {
-            let r = &runs[m.run];
-            let mut v = serde_json::to_value(&m).unwrap_or_default();
-            if let Some(o) = v.as_object_mut() {
-                o.insert("vehicle".into(), json!(r.scenario.vehicle.name));
-                o.insert("field".into(), json!(r.field));
-                o.insert("origin_chainage_m".into(), json!(r.origin_chainage_m));
-                o.insert("speed_m_s".into(), json!(r.scenario.speed_m_s));
-                o.insert("lane_offset_m".into(), json!(r.scenario.lane_offset_m));
-                o.insert("travel".into(), json!(r.scenario.travel));
-            }
-            v
-        })
-        .collect();
-    let exceeding: Vec<usize> = study::ranking(&done)
+    let road: Vec<bool> = request
+        .fields
         .iter()
-        .filter(|m| m.exceeds_lane)
-        .map(|m| m.run)
+        .map(|f| matches!(f.inputs(), Some((_, None))))
         .collect();
-    Ok(
-        Json(json!({"state": job.state, "ranking": ranked, "exceeding": exceeding}))
-            .into_response(),
-    )
+    let (mut ranking, mut off_deck, mut exceeding) = (Vec::new(), Vec::new(), Vec::new());
+    for m in study::ranking(&done) {
+        let r = &runs[m.run];
+        let on_bridge = m.on_deck_in_window || road[r.field];
+        if on_bridge && m.exceeds_lane {
+            exceeding.push(m.run);
+        }
+        let ranked = RankedRun {
+            label: r.label.clone(),
+            vehicle: r.scenario.vehicle.name.clone(),
+            field: r.field,
+            origin_chainage_m: r.origin_chainage_m,
+            speed_m_s: r.scenario.speed_m_s,
+            lane_offset_m: r.scenario.lane_offset_m,
+            travel: r.scenario.travel,
+            measures: m,
+        };
+        if on_bridge {
+            ranking.push(ranked);
+        } else {
+            off_deck.push(ranked);
+        }
+    }
+    Ok(Json(StudyRanking {
+        state: job.state,
+        ranking,
+        exceeding,
+        off_deck,
+    })
+    .into_response())
 }
 
 /// A field's name for titles and legends: the ground motion's name, on the bridge

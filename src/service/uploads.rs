@@ -3,16 +3,18 @@
 //! Parsing and measuring run off the async threads.
 
 use axum::body::Bytes;
+use axum::extract::rejection::QueryRejection;
 use axum::extract::{FromRequest, Multipart, Path, Query, Request, State};
 use axum::http::{header, StatusCode};
 use axum::response::{IntoResponse, Response};
 use axum::Json;
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use serde_json::json;
 
 use super::api::ApiState;
 use super::auth::Tenant;
 use super::error::ApiError;
+use super::inputs::{BridgeResponseInfo, GroundMotionInfo};
 use super::store::InputTable;
 use crate::input::assemble::absolute_deck;
 use crate::input::axes::AxisMap;
@@ -151,28 +153,58 @@ fn read_options(
     })
 }
 
-/// `POST /v1/ground-motions`: one or more record files (raw body or multipart parts).
+/// `POST /v1/ground-motions`: one record file as the body.
 #[utoipa::path(post, path = "/v1/ground-motions", tag = "ground-motions",
     params(GroundMotionQuery),
-    request_body(content = String, content_type = "text/plain",
-        description = "The record file as the body (PEER AT2, K-NET/KiK-net, COSMOS V1/V2, DMG V2, one- or two-column text, CSV, JSON), or `multipart/form-data` with one `file` part per component file",
-        example = "0.00 0.0010\n0.01 0.0032\n0.02 -0.0041\n"),
+    request_body(content = super::forms::RawFile, content_type = "application/octet-stream",
+        description = "The record file as the body (PEER AT2, K-NET/KiK-net, COSMOS V1/V2, DMG V2, one- or two-column text, CSV, JSON); any media type but multipart is read as the file. Several component files: `POST /v1/ground-motions/files`"),
     responses(
-        (status = 201, description = "Stored; `Location` names it. The body has the listing, what was read and the intensity measures (PGA, PGV, PGD, Arias, significant duration, JMA intensity, SI, spectra) on the deck axes", body = Object,
-            example = json!({"ground_motion": {"id": "8c1f0f9e-5d7a-4f2e-9a57-3d2b8f3c1e10", "name": "elcentro", "created_at": "2026-12-12T13:48:46.123456Z", "dt_s": 0.02, "samples": 2688, "duration_s": 53.74}, "measures": {"x": {"pga_m_s2": 3.42}}})),
+        (status = 201, description = "Stored; `Location` names it. The body has the listing, what was read and the intensity measures (PGA, PGV, PGD, Arias, significant duration, JMA intensity, SI, spectra) on the deck axes", body = GroundMotionOut),
         (status = 400, description = "The file cannot be read (the problem names the file and line), or a parameter is wrong", body = super::openapi::Problem, content_type = "application/problem+json"),
         (status = 413, description = "Larger than the upload limit (`--upload-limit-mib`)", body = super::openapi::Problem, content_type = "application/problem+json"),
         (status = 503, description = "Too many uploads at once; retry after `Retry-After` seconds", body = super::openapi::Problem, content_type = "application/problem+json"),
     ))]
 pub async fn upload_ground_motion(
-    State(state): State<ApiState>,
-    Tenant(tenant): Tenant,
-    Query(query): Query<GroundMotionQuery>,
+    state: State<ApiState>,
+    tenant: Tenant,
+    query: Result<Query<GroundMotionQuery>, QueryRejection>,
     request: Request,
 ) -> Result<Response, ApiError> {
-    // The body is read before anything is checked: a client still sending it would
-    // otherwise meet a closed connection instead of the problem document.
-    let files = uploads(request, query.name.as_deref().unwrap_or("upload")).await?;
+    store_uploaded_ground_motion(state, tenant, query, request).await
+}
+
+/// `POST /v1/ground-motions/files`: one or more record files as multipart parts.
+#[utoipa::path(post, path = "/v1/ground-motions/files", tag = "ground-motions",
+    params(GroundMotionQuery),
+    request_body(content = super::forms::GroundMotionFiles, content_type = "multipart/form-data",
+        description = "One `file` part per component file (the three files of a K-NET station, say), or one file holding every component"),
+    responses(
+        (status = 201, description = "Stored; `Location` names it; as `POST /v1/ground-motions`", body = GroundMotionOut),
+        (status = 400, description = "A file cannot be read (the problem names the file and line), or a parameter is wrong", body = super::openapi::Problem, content_type = "application/problem+json"),
+        (status = 413, description = "Larger than the upload limit (`--upload-limit-mib`)", body = super::openapi::Problem, content_type = "application/problem+json"),
+        (status = 503, description = "Too many uploads at once; retry after `Retry-After` seconds", body = super::openapi::Problem, content_type = "application/problem+json"),
+    ))]
+pub async fn upload_ground_motion_files(
+    state: State<ApiState>,
+    tenant: Tenant,
+    query: Result<Query<GroundMotionQuery>, QueryRejection>,
+    request: Request,
+) -> Result<Response, ApiError> {
+    store_uploaded_ground_motion(state, tenant, query, request).await
+}
+
+/// Reads, maps and measures uploaded record files (a raw body or multipart parts).
+async fn store_uploaded_ground_motion(
+    State(state): State<ApiState>,
+    Tenant(tenant): Tenant,
+    query: Result<Query<GroundMotionQuery>, QueryRejection>,
+    request: Request,
+) -> Result<Response, ApiError> {
+    // The body is read before anything is checked, the query too: a client still
+    // sending it would otherwise meet a closed connection instead of the problem.
+    let name = query.as_ref().ok().and_then(|q| q.name.clone());
+    let files = uploads(request, name.as_deref().unwrap_or("upload")).await?;
+    let Query(query) = query.map_err(super::api::query_error)?;
     let options = read_options(query.format.as_deref(), query.units.as_deref(), query.dt_s)?;
     let axes = query
         .axes
@@ -215,24 +247,66 @@ async fn store_ground_motion(
     name: &str,
     motion: &crate::sim::GroundMotion,
     source: serde_json::Value,
-    measures: serde_json::Value,
+    measures: DeckAxesMeasures,
 ) -> Result<Response, ApiError> {
+    let measures_json =
+        serde_json::to_value(&measures).map_err(|e| ApiError::Internal(e.to_string()))?;
     let info = state
         .shared
         .store
-        .put_ground_motion(tenant, name, motion, &source, &measures)
+        .put_ground_motion(tenant, name, motion, &source, &measures_json)
         .await?;
     let location = format!("/v1/ground-motions/{}", info.id);
     Ok((
         StatusCode::CREATED,
         [(header::LOCATION, location)],
-        Json(json!({"ground_motion": info, "source": source, "measures": measures})),
+        Json(GroundMotionOut {
+            ground_motion: info,
+            source,
+            measures,
+        }),
     )
         .into_response())
 }
 
+/// A stored ground motion: its listing, what was read and its intensity measures.
+#[derive(Serialize, utoipa::ToSchema)]
+pub struct GroundMotionOut {
+    /// The listing.
+    pub ground_motion: GroundMotionInfo,
+    /// What was read, as the readers report it: for an upload the `files` (each with
+    /// its `metadata`: format, event, station, start time, the readers' notes; and its
+    /// `components`), the axis map `axes` and the `mapping` done; for a synthetic record
+    /// its `synthetic` spec and `notes`.
+    #[schema(value_type = Object)]
+    pub source: serde_json::Value,
+    /// The intensity measures on the deck axes.
+    pub measures: DeckAxesMeasures,
+}
+
+/// The intensity measures of a ground motion on the deck axes X, Y, Z (what a vehicle
+/// off the deck feels).
+#[derive(Debug, Default, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct DeckAxesMeasures {
+    /// The largest PGA of the three axes [m/s^2].
+    #[serde(default)]
+    pub pga_m_s2: Option<f64>,
+    /// The JMA instrumental intensity as reported (one decimal).
+    #[serde(default)]
+    pub jma_intensity: Option<f64>,
+    /// Its class (`"5-"`, `"6+"` ...).
+    #[serde(default)]
+    pub jma_class: Option<String>,
+    /// Every measure, per axis and of the record.
+    #[serde(default)]
+    pub axes: Option<crate::measures::RecordMeasures>,
+    /// Why the measures could not be computed (a record too short, say).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
+}
+
 /// The measures of a motion on the deck axes: what vehicles feel off the deck.
-pub(super) fn deck_axes_measures(motion: &crate::sim::GroundMotion) -> serde_json::Value {
+pub(super) fn deck_axes_measures(motion: &crate::sim::GroundMotion) -> DeckAxesMeasures {
     let axes_record = Record {
         metadata: RecordMetadata::default(),
         components: ["X", "Y", "Z"]
@@ -248,11 +322,17 @@ pub(super) fn deck_axes_measures(motion: &crate::sim::GroundMotion) -> serde_jso
             .collect(),
     };
     match measure(&[("deck axes".to_owned(), axes_record)], &[], None, 0.05) {
-        Ok(r) => {
-            json!({"pga_m_s2": r.pga_m_s2, "jma_intensity": r.jma_intensity, "jma_class": r.jma_class,
-                        "axes": r.measures})
-        }
-        Err(e) => json!({"error": e}),
+        Ok(r) => DeckAxesMeasures {
+            pga_m_s2: Some(r.pga_m_s2),
+            jma_intensity: r.jma_intensity,
+            jma_class: r.jma_class,
+            axes: Some(r.measures),
+            error: None,
+        },
+        Err(e) => DeckAxesMeasures {
+            error: Some(e),
+            ..DeckAxesMeasures::default()
+        },
     }
 }
 
@@ -276,7 +356,7 @@ pub struct SyntheticRequest {
 #[utoipa::path(post, path = "/v1/ground-motions/synthetic", tag = "ground-motions",
     request_body = SyntheticRequest,
     responses(
-        (status = 201, description = "Generated (deterministic for its seed) and stored on the deck axes with its intensity measures; `Location` names it", body = Object),
+        (status = 201, description = "Generated (deterministic for its seed) and stored on the deck axes with its intensity measures; `Location` names it", body = GroundMotionOut),
         (status = 400, description = "A field of the spec is out of range (named)", body = super::openapi::Problem, content_type = "application/problem+json"),
     ))]
 pub async fn create_synthetic_ground_motion(
@@ -300,52 +380,47 @@ pub async fn create_synthetic_ground_motion(
     store_ground_motion(&state, &tenant, &name, &motion, source, measures).await
 }
 
-/// Query of `GET /v1/ground-motions`.
-#[derive(Debug, Deserialize, utoipa::IntoParams)]
-#[serde(deny_unknown_fields)]
-#[into_params(parameter_in = Query)]
-pub struct PageQuery {
-    /// At most this many (1 to 500, default 50).
-    limit: Option<i64>,
-    /// The cursor: the last id of the previous page.
-    after: Option<String>,
-}
-
 /// `GET /v1/ground-motions`: a page, oldest first.
 #[utoipa::path(get, path = "/v1/ground-motions", tag = "ground-motions",
-    params(PageQuery),
+    params(super::paging::PageQuery),
     responses(
-        (status = 200, description = "A page of your ground motions, oldest first; `next_after` is the cursor of the next page (null on the last)", body = Object,
-            example = json!({"items": [{"id": "8c1f0f9e-5d7a-4f2e-9a57-3d2b8f3c1e10", "name": "elcentro", "created_at": "2026-12-12T13:48:46.123456Z", "dt_s": 0.02, "samples": 2688, "duration_s": 53.74}], "next_after": null})),
+        (status = 200, description = "A page of your ground motions, oldest first; `next_after` is the cursor of the next page (null on the last)", body = GroundMotionPage),
         (status = 400, description = "`limit` out of range", body = super::openapi::Problem, content_type = "application/problem+json"),
     ))]
 pub async fn list_ground_motions(
     State(state): State<ApiState>,
     Tenant(tenant): Tenant,
-    Query(q): Query<PageQuery>,
+    Query(q): Query<super::paging::PageQuery>,
 ) -> Result<Response, ApiError> {
-    let limit = q.limit.unwrap_or(50);
-    if !(1..=500).contains(&limit) {
-        return Err(ApiError::BadRequest(format!(
-            "limit = {limit}: give 1 to 500"
-        )));
-    }
+    let limit = q.limit()?;
     let items = state
         .shared
         .store
         .list_ground_motions(&tenant, q.after.as_deref(), limit)
         .await?;
-    let next = (items.len() as i64 == limit)
-        .then(|| items.last().map(|i| i.id.clone()))
-        .flatten();
-    Ok(Json(json!({"items": items, "next_after": next})).into_response())
+    let next = super::paging::next_after(&items, limit, |i| i.id.clone());
+    Ok(Json(GroundMotionPage {
+        items,
+        next_after: next,
+    })
+    .into_response())
+}
+
+/// A page of ground motions.
+#[derive(Serialize, utoipa::ToSchema)]
+#[schema(example = json!({"items": [{"id": "8c1f0f9e-5d7a-4f2e-9a57-3d2b8f3c1e10", "name": "elcentro", "created_at": "2026-12-12T13:48:46.123456Z", "dt_s": 0.02, "samples": 2688, "duration_s": 53.74}], "next_after": null}))]
+pub struct GroundMotionPage {
+    /// The ground motions, oldest first.
+    pub items: Vec<GroundMotionInfo>,
+    /// The cursor of the next page (`after=`); null on the last.
+    pub next_after: Option<String>,
 }
 
 /// `GET /v1/ground-motions/{id}`: listing, source and intensity measures.
 #[utoipa::path(get, path = "/v1/ground-motions/{id}", tag = "ground-motions",
     params(("id" = String, Path, description = "The ground motion's id")),
     responses(
-        (status = 200, description = "The listing (`ground_motion`, a GroundMotionInfo), what was read (`source`: files, formats, metadata, axis mapping) and the intensity measures (`measures`)", body = Object),
+        (status = 200, description = "The listing (`ground_motion`), what was read (`source`: files, formats, metadata, axis mapping) and the intensity measures (`measures`)", body = GroundMotionOut),
         (status = 404, description = "No such ground motion", body = super::openapi::Problem, content_type = "application/problem+json"),
     ))]
 pub async fn get_ground_motion(
@@ -360,22 +435,24 @@ pub async fn get_ground_motion(
         .ground_motion(&id)
         .await?
         .ok_or_else(|| ApiError::NotFound(format!("no ground motion {id}")))?;
-    let parse =
-        |t: &str| serde_json::from_str::<serde_json::Value>(t).unwrap_or(serde_json::Value::Null);
-    Ok(
-        Json(
-            json!({"ground_motion": info, "source": parse(&source), "measures": parse(&measures)}),
-        )
-        .into_response(),
-    )
+    let source = serde_json::from_str(&source).unwrap_or(serde_json::Value::Null);
+    let measures = serde_json::from_str(&measures).unwrap_or_else(|e| DeckAxesMeasures {
+        error: Some(format!("the stored measures cannot be read: {e}")),
+        ..DeckAxesMeasures::default()
+    });
+    Ok(Json(GroundMotionOut {
+        ground_motion: info,
+        source,
+        measures,
+    })
+    .into_response())
 }
 
 /// `GET /v1/ground-motions/{id}/series`: the samples on the deck axes, columnar.
 #[utoipa::path(get, path = "/v1/ground-motions/{id}/series", tag = "ground-motions",
     params(("id" = String, Path, description = "The ground motion's id")),
     responses(
-        (status = 200, description = "The samples on the deck axes [m/s2], columnar", body = Object,
-            example = json!({"dt_s": 0.01, "x_m_s2": [0.0, 0.012], "y_m_s2": [0.0, 0.031], "z_m_s2": [0.0, -0.004]})),
+        (status = 200, description = "The samples on the deck axes [m/s2], columnar", body = GroundMotionSeries),
         (status = 404, description = "No such ground motion", body = super::openapi::Problem, content_type = "application/problem+json"),
     ))]
 pub async fn get_ground_motion_series(
@@ -390,7 +467,27 @@ pub async fn get_ground_motion_series(
         .ground_motion_series(&id)
         .await?
         .ok_or_else(|| ApiError::NotFound(format!("no ground motion {id}")))?;
-    Ok(Json(json!({"dt_s": g.dt_s(), "x_m_s2": g.component(0), "y_m_s2": g.component(1), "z_m_s2": g.component(2)})).into_response())
+    Ok(Json(GroundMotionSeries {
+        dt_s: g.dt_s(),
+        x_m_s2: g.component(0).to_vec(),
+        y_m_s2: g.component(1).to_vec(),
+        z_m_s2: g.component(2).to_vec(),
+    })
+    .into_response())
+}
+
+/// A ground motion's samples on the deck axes.
+#[derive(Serialize, utoipa::ToSchema)]
+#[schema(example = json!({"dt_s": 0.01, "x_m_s2": [0.0, 0.012], "y_m_s2": [0.0, 0.031], "z_m_s2": [0.0, -0.004]}))]
+pub struct GroundMotionSeries {
+    /// Sample interval [s].
+    pub dt_s: f64,
+    /// Along the deck [m/s^2].
+    pub x_m_s2: Vec<f64>,
+    /// Lateral [m/s^2].
+    pub y_m_s2: Vec<f64>,
+    /// Vertical [m/s^2].
+    pub z_m_s2: Vec<f64>,
 }
 
 /// `DELETE /v1/ground-motions/{id}`: refused while a job or a bridge response uses it.
@@ -445,11 +542,11 @@ pub struct BridgeResponseQuery {
 /// optionally one `recorder` part per response file with its OpenSees recorder command.
 #[utoipa::path(post, path = "/v1/bridge-responses", tag = "bridges",
     params(BridgeResponseQuery),
-    request_body(content = String, content_type = "multipart/form-data",
+    request_body(content = super::forms::BridgeResponseFiles, content_type = "multipart/form-data",
         description = "Parts: `nodes` (the deck node table, unless `bridge` is given), the response files (parts `X`, `Y`, `Z`, `RX`, or files named `*_X` ...: OpenSees recorder output, wide CSV or JSON as docs/inputs.md describes), and optionally one `recorder` part per response file with its OpenSees recorder command"),
     responses(
-        (status = 201, description = "Stored as absolute accelerations; `Location` names it", body = Object,
-            example = json!({"bridge_response": {"id": "5b7c1d2e-0f3a-4b6c-8d9e-1a2b3c4d5e6f", "name": "deck_accel_X.out", "created_at": "2026-12-12T13:48:46.123456Z", "ground_motion_id": "8c1f0f9e-5d7a-4f2e-9a57-3d2b8f3c1e10", "bridge_id": null, "dt_s": 0.01, "steps": 3619, "nodes": 91, "has_torsion": false}, "notes": []})),
+        (status = 201, description = "Stored as absolute accelerations; `Location` names it", body = BridgeResponseOut,
+            example = json!({"bridge_response": {"id": "5b7c1d2e-0f3a-4b6c-8d9e-1a2b3c4d5e6f", "name": "deck_accel_X.out", "created_at": "2026-12-12T13:48:46.123456Z", "ground_motion_id": "8c1f0f9e-5d7a-4f2e-9a57-3d2b8f3c1e10", "bridge_id": null, "dt_s": 0.01, "steps": 3619, "nodes": 91, "has_torsion": false}, "nodes": [{"id": "1001", "chainage_m": 0.0}], "notes": []})),
         (status = 400, description = "A file cannot be read or does not fit the node table or the ground motion (the problem names the file, line and node)", body = super::openapi::Problem, content_type = "application/problem+json"),
         (status = 413, description = "Larger than the upload limit", body = super::openapi::Problem, content_type = "application/problem+json"),
         (status = 503, description = "Too many uploads at once; retry after `Retry-After` seconds", body = super::openapi::Problem, content_type = "application/problem+json"),
@@ -457,11 +554,12 @@ pub struct BridgeResponseQuery {
 pub async fn upload_bridge_response(
     State(state): State<ApiState>,
     Tenant(tenant): Tenant,
-    Query(query): Query<BridgeResponseQuery>,
+    query: Result<Query<BridgeResponseQuery>, QueryRejection>,
     request: Request,
 ) -> Result<Response, ApiError> {
     // The body first, as for records: errors then reach a client that is still sending.
     let files = uploads(request, "deck.json").await?;
+    let Query(query) = query.map_err(super::api::query_error)?;
     let units = read_options(None, query.units.as_deref(), None)?.units;
     // Named by the request but not the tenant's: a bad request rather than a 404.
     require_owned(
@@ -567,16 +665,38 @@ pub async fn upload_bridge_response(
     Ok((
         StatusCode::CREATED,
         [(header::LOCATION, location)],
-        Json(json!({"bridge_response": info, "notes": source["notes"]})),
+        Json(BridgeResponseOut::new(info, &source)),
     )
         .into_response())
+}
+
+/// A stored deck response: its listing, deck nodes and the readers' notes.
+#[derive(Serialize, utoipa::ToSchema)]
+pub struct BridgeResponseOut {
+    /// The listing.
+    pub bridge_response: BridgeResponseInfo,
+    /// Its deck nodes, by increasing chainage.
+    pub nodes: Vec<crate::input::bridge::DeckNode>,
+    /// What the readers (or the modal computation) noted.
+    pub notes: Vec<String>,
+}
+
+impl BridgeResponseOut {
+    /// The answer from a listing and the stored source (`nodes`, `notes`).
+    pub(super) fn new(info: BridgeResponseInfo, source: &serde_json::Value) -> Self {
+        BridgeResponseOut {
+            bridge_response: info,
+            nodes: serde_json::from_value(source["nodes"].clone()).unwrap_or_default(),
+            notes: serde_json::from_value(source["notes"].clone()).unwrap_or_default(),
+        }
+    }
 }
 
 /// `GET /v1/bridge-responses/{id}`.
 #[utoipa::path(get, path = "/v1/bridge-responses/{id}", tag = "bridges",
     params(("id" = String, Path, description = "The bridge response's id")),
     responses(
-        (status = 200, description = "The listing (`bridge_response`, a BridgeResponseInfo), its deck nodes and the readers' notes", body = Object),
+        (status = 200, description = "The listing (`bridge_response`), its deck nodes and the readers' notes", body = BridgeResponseOut),
         (status = 404, description = "No such bridge response", body = super::openapi::Problem, content_type = "application/problem+json"),
     ))]
 pub async fn get_bridge_response(
@@ -592,8 +712,63 @@ pub async fn get_bridge_response(
         .await?
         .ok_or_else(|| ApiError::NotFound(format!("no bridge response {id}")))?;
     let source: serde_json::Value = serde_json::from_str(&source).unwrap_or_default();
-    Ok(
-        Json(json!({"bridge_response": info, "nodes": source["nodes"], "notes": source["notes"]}))
-            .into_response(),
-    )
+    Ok(Json(BridgeResponseOut::new(info, &source)).into_response())
+}
+
+/// A page of bridge responses.
+#[derive(Serialize, utoipa::ToSchema)]
+pub struct BridgeResponsePage {
+    /// The bridge responses, oldest first.
+    pub items: Vec<BridgeResponseInfo>,
+    /// The cursor of the next page (`after=`); null on the last.
+    pub next_after: Option<String>,
+}
+
+/// `GET /v1/bridge-responses`: a page, oldest first.
+#[utoipa::path(get, path = "/v1/bridge-responses", tag = "bridges",
+    params(super::paging::PageQuery),
+    responses(
+        (status = 200, description = "A page of your bridge responses (uploaded and computed), oldest first; `next_after` is the cursor of the next page (null on the last)", body = BridgeResponsePage),
+    ))]
+pub async fn list_bridge_responses(
+    State(state): State<ApiState>,
+    Tenant(tenant): Tenant,
+    query: Result<Query<super::paging::PageQuery>, QueryRejection>,
+) -> Result<Json<BridgeResponsePage>, ApiError> {
+    let Query(q) = query.map_err(super::api::query_error)?;
+    let limit = q.limit()?;
+    let items = state
+        .shared
+        .store
+        .list_bridge_responses(&tenant, q.after.as_deref(), limit)
+        .await?;
+    let next_after = super::paging::next_after(&items, limit, |i| i.id.clone());
+    Ok(Json(BridgeResponsePage { items, next_after }))
+}
+
+/// `DELETE /v1/bridge-responses/{id}`: refused while a queued or running job uses it.
+#[utoipa::path(delete, path = "/v1/bridge-responses/{id}", tag = "bridges",
+    params(("id" = String, Path, description = "The bridge response's id")),
+    responses(
+        (status = 204, description = "Deleted (jobs that ended keep their results)"),
+        (status = 404, description = "No such bridge response", body = super::openapi::Problem, content_type = "application/problem+json"),
+        (status = 409, description = "A queued or running job uses it (the problem names them)", body = super::openapi::Problem, content_type = "application/problem+json"),
+    ))]
+pub async fn delete_bridge_response(
+    State(state): State<ApiState>,
+    Tenant(tenant): Tenant,
+    Path(id): Path<String>,
+) -> Result<Response, ApiError> {
+    require_owned(&state, InputTable::BridgeResponses, &id, &tenant).await?;
+    match state.shared.store.delete_bridge_response(&id).await? {
+        None => Err(ApiError::NotFound(format!("no bridge response {id}"))),
+        Some(users) if !users.is_empty() => Err(ApiError::Conflict(format!(
+            "bridge response {id} is used by the queued or running jobs {}: cancel them or wait for them to end",
+            users.join(", ")
+        ))),
+        Some(_) => {
+            state.shared.fields.evict(&id);
+            Ok(StatusCode::NO_CONTENT.into_response())
+        }
+    }
 }

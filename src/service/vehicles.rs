@@ -28,7 +28,6 @@ pub struct VehicleOut {
     /// When it was created (none for presets).
     pub created_at: Option<String>,
     /// Every parameter.
-    #[schema(value_type = Object)]
     pub params: VehicleParams,
 }
 
@@ -42,7 +41,8 @@ pub struct NewVehicle {
     /// fields it gives (a JSON merge patch, RFC 7396).
     #[serde(default)]
     pub base: Option<String>,
-    /// The parameters: all of them without `base`, the changed ones with it.
+    /// The parameters: all of them without `base` (a VehicleParams), the changed ones
+    /// with it (any subset of a VehicleParams' fields, nested ones too).
     #[schema(value_type = Object)]
     pub params: serde_json::Value,
 }
@@ -194,19 +194,44 @@ pub async fn resolve_vehicles(
     Ok(())
 }
 
-/// `GET /v1/vehicles`: the presets, then the tenant's custom vehicles.
+/// A page of vehicles.
+#[derive(Debug, Serialize, utoipa::ToSchema)]
+pub struct VehiclePage {
+    /// The presets first, then your vehicles, oldest first.
+    pub items: Vec<VehicleOut>,
+    /// The cursor of the next page (`after=`); null on the last.
+    pub next_after: Option<String>,
+}
+
+/// `GET /v1/vehicles`: the presets, then the tenant's custom vehicles, paged.
 #[utoipa::path(get, path = "/v1/vehicles", tag = "vehicles",
+    params(super::paging::PageQuery),
     responses(
-        (status = 200, description = "The presets (car, bus, truck: the paper's Tables 1 and 2), then your custom vehicles", body = [VehicleOut]),
-        (status = 401, description = "No API key, or an unknown one", body = super::openapi::Problem, content_type = "application/problem+json"),
+        (status = 200, description = "The presets (car, bus, truck: the paper's Tables 1 and 2), then your custom vehicles, a page at a time; `next_after` is the cursor of the next page (null on the last)", body = VehiclePage),
     ))]
 pub async fn list_vehicles(
     State(state): State<ApiState>,
     Tenant(tenant): Tenant,
-) -> Result<Json<Vec<VehicleOut>>, ApiError> {
+    query: Result<
+        axum::extract::Query<super::paging::PageQuery>,
+        axum::extract::rejection::QueryRejection,
+    >,
+) -> Result<Json<VehiclePage>, ApiError> {
+    let axum::extract::Query(q) = query.map_err(super::api::query_error)?;
+    let limit = q.limit()?;
+    // A tenant has few vehicles (each is a parameter set): listed whole, then paged.
     let mut all: Vec<VehicleOut> = Preset::ALL.into_iter().map(preset_out).collect();
     all.extend(state.shared.store.vehicles(&tenant).await?);
-    Ok(Json(all))
+    let start = match &q.after {
+        None => 0,
+        Some(after) => all
+            .iter()
+            .position(|v| &v.id == after)
+            .map_or(all.len(), |i| i + 1),
+    };
+    let items: Vec<VehicleOut> = all.into_iter().skip(start).take(limit as usize).collect();
+    let next_after = super::paging::next_after(&items, limit, |v| v.id.clone());
+    Ok(Json(VehiclePage { items, next_after }))
 }
 
 /// `GET /v1/vehicles/{id}`: a preset by name or a custom vehicle by id or name.

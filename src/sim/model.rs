@@ -153,6 +153,7 @@ struct Tally {
     felt: [Peak; 3],
     started_on_deck: bool,
     left_deck_at_s: Option<f64>,
+    on_deck_in_window: bool,
 }
 
 /// Recorder of the requested channels, allocated once.
@@ -761,6 +762,9 @@ impl<'a> Simulation<'a> {
         tally.lateral.update(lateral, t);
         if t >= self.k.window.0 && t <= self.k.window.1 {
             tally.lateral_window.update(lateral, t);
+            if !tally.on_deck_in_window && self.field.on_deck(x_cg) {
+                tally.on_deck_in_window = true;
+            }
         }
         tally.longitudinal.update(dev, t);
         tally.roll.update(self.diag.roll_rad, t);
@@ -866,6 +870,7 @@ impl<'a> Simulation<'a> {
             ground_pga: self.ground_pga,
             started_on_deck: t.started_on_deck,
             left_deck_at_s: t.left_deck_at_s,
+            on_deck_in_window: t.on_deck_in_window,
             final_chainage_m: x_cg,
             steps: self.step,
         }

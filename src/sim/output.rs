@@ -3,7 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 /// The four wheels, in the paper's index order 11, 12, 21, 22 (front/rear, left/right).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Wheel {
     /// Front left (paper index 11).
@@ -194,7 +194,7 @@ impl TimeHistory {
 }
 
 /// When a wheel first lost contact.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct LiftOff {
     /// Which wheel.
     pub wheel: Wheel,
@@ -203,7 +203,7 @@ pub struct LiftOff {
 }
 
 /// A peak value and when it occurred.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct Peak {
     /// The largest absolute value.
     pub value: f64,
@@ -222,7 +222,7 @@ impl Peak {
 }
 
 /// The risk summary of one run.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct RiskSummary {
     /// Start of the summary window, record time [s].
     pub window_start_s: f64,
@@ -255,10 +255,20 @@ pub struct RiskSummary {
     pub started_on_deck: bool,
     /// First time the centre of gravity left the deck, if it started on it.
     pub left_deck_at_s: Option<f64>,
+    /// Whether the centre of gravity was on the deck at any step of the summary window
+    /// (false on a road, and for a vehicle that had left the bridge or not reached it):
+    /// a run off the bridge in its window says nothing about the bridge's risk.
+    /// Summaries stored before this field existed read as true.
+    #[serde(default = "on_deck_unknown")]
+    pub on_deck_in_window: bool,
     /// Chainage of the centre of gravity at the end of the run [m].
     pub final_chainage_m: f64,
     /// Number of time steps integrated.
     pub steps: usize,
+}
+
+fn on_deck_unknown() -> bool {
+    true
 }
 
 /// Everything one run produces.

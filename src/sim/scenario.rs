@@ -20,7 +20,7 @@ pub enum Origin {
 }
 
 /// Direction of travel along the deck.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Travel {
     /// Towards increasing chainage (the paper's case: from the bridge entry).
@@ -41,7 +41,7 @@ impl Travel {
 }
 
 /// The time window of the risk summary's headline measure.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case", tag = "kind")]
 pub enum SummaryWindow {
     /// From the time of the ground motion's peak acceleration to `duration_s` later
@@ -98,7 +98,7 @@ pub struct Scenario {
 /// A driver who, `reaction_time_s` after the run starts (the shaking is felt), brakes at a
 /// constant `deceleration_m_s2` to a stop; from then on the vehicle is at rest and rolling
 /// resistance (Eq. 9) applies as in the paper.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct DriverBraking {
     /// From the start of the run to the start of braking [s], >= 0 (about 1-1.5 s).
@@ -203,7 +203,7 @@ impl Scenario {
 
 /// Numerical settings of the integrator, with the defaults the convergence study in
 /// `docs/model.md` justifies.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(default)]
 pub struct SolverOptions {
     /// Fixed time step [s], in (0, 0.02].

@@ -46,7 +46,7 @@ use std::f64::consts::{FRAC_2_PI, FRAC_PI_2};
 use crate::sim::error::SimError;
 
 /// Pure-slip longitudinal force coefficients (`[LONGITUDINAL_COEFFICIENTS]` of a `.tir`).
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, utoipa::ToSchema)]
 pub struct LongitudinalCoefficients {
     /// Shape factor `Cx` (> 0).
     pub pcx1: f64,
@@ -81,7 +81,7 @@ pub struct LongitudinalCoefficients {
 }
 
 /// Pure-slip lateral force coefficients (`[LATERAL_COEFFICIENTS]` of a `.tir`).
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, utoipa::ToSchema)]
 pub struct LateralCoefficients {
     /// Shape factor `Cy` (> 0).
     pub pcy1: f64,
@@ -122,7 +122,7 @@ pub struct LateralCoefficients {
 }
 
 /// Pure-slip self-aligning torque coefficients (`[ALIGNING_COEFFICIENTS]` of a `.tir`).
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, utoipa::ToSchema)]
 pub struct AligningCoefficients {
     /// Trail slope factor `Bt` at the nominal load.
     pub qbz1: f64,
@@ -177,7 +177,7 @@ pub struct AligningCoefficients {
 }
 
 /// A complete MF 5.2 pure-slip coefficient set of one tyre.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct MagicFormulaCoefficients {
     /// Human-readable name, e.g. the tyre size.
@@ -357,7 +357,7 @@ impl MagicFormulaCoefficients {
 }
 
 /// The two λ scale factors the model exposes; all others are 1.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, utoipa::ToSchema)]
 pub struct TyreScaling {
     /// `λFz0`: scales the nominal load `FNOMIN` (> 0).
     pub nominal_load_scale: f64,

@@ -46,7 +46,7 @@ impl Preset {
 }
 
 /// The tyre of a vehicle: a Magic Formula coefficient set and its scaling.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct TyreSpec {
     /// Published Magic Formula (MF 5.2) coefficients.
@@ -60,7 +60,7 @@ pub struct TyreSpec {
 ///
 /// Fields carry their unit in the name; the comment on each gives the symbol of the
 /// paper and the admissible range that [`VehicleParams::validate`] enforces.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct VehicleParams {
     /// Human-readable name (`car`, `bus`, `truck` for presets).

@@ -12,7 +12,7 @@ use super::spec::StudyRun;
 use crate::sim::{RiskSummary, Travel};
 
 /// The quantity a curve runs along.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Axis {
     /// Intended speed [m/s].
@@ -24,7 +24,7 @@ pub enum Axis {
 }
 
 /// The risk measures of one run, as the curves and rankings show them.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct RunMeasures {
     /// Index of the run in the study.
     pub run: usize,
@@ -42,6 +42,9 @@ pub struct RunMeasures {
     pub margin_m: f64,
     /// Whether the displacement exceeded the lane limit.
     pub exceeds_lane: bool,
+    /// Whether the vehicle was on the deck during the summary window; one that was not
+    /// is ranked apart (`off_deck`), never as a risk on the bridge.
+    pub on_deck_in_window: bool,
 }
 
 impl RunMeasures {
@@ -58,12 +61,13 @@ impl RunMeasures {
             lane_limit_m,
             margin_m: lane_limit_m - d,
             exceeds_lane: d > lane_limit_m,
+            on_deck_in_window: summary.on_deck_in_window,
         }
     }
 }
 
 /// One point of a curve.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct CurvePoint {
     /// Where along the axis.
     pub x: f64,
@@ -73,7 +77,7 @@ pub struct CurvePoint {
 }
 
 /// Runs that differ only along one axis.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct Curve {
     /// What varies.
     pub axis: Axis,
@@ -95,23 +99,73 @@ pub struct Curve {
     pub points: Vec<CurvePoint>,
 }
 
+/// The fitted lognormal fragility against PGA, or why no fit exists (tagged by
+/// `status`, so a client tells the two apart without guessing).
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+#[serde(tag = "status", rename_all = "snake_case")]
+pub enum FragilityFit {
+    /// The maximum-likelihood fit.
+    Fitted {
+        /// Median capacity theta: the PGA with a 50 % probability of exceedance [m/s^2].
+        median_pga_m_s2: f64,
+        /// Logarithmic standard deviation beta (dispersion) [-].
+        dispersion: f64,
+        /// Log-likelihood at the fit.
+        log_likelihood: f64,
+    },
+    /// No finite fit: the reason (too few levels, or outcomes that do not overlap).
+    NoFit {
+        /// Why.
+        reason: String,
+    },
+}
+
+impl FragilityFit {
+    /// The fit, if there is one.
+    pub fn fitted(&self) -> Option<Fragility> {
+        match *self {
+            FragilityFit::Fitted {
+                median_pga_m_s2,
+                dispersion,
+                log_likelihood,
+            } => Some(Fragility {
+                median: median_pga_m_s2,
+                dispersion,
+                log_likelihood,
+            }),
+            FragilityFit::NoFit { .. } => None,
+        }
+    }
+}
+
+/// The observed outcome at one PGA level.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct ObservedLevel {
+    /// The PGA level [m/s^2].
+    pub pga_m_s2: f64,
+    /// Fraction of its runs that left the lane [-].
+    pub fraction: f64,
+    /// Runs at this level.
+    pub runs: usize,
+}
+
 /// A fragility curve of one vehicle in one field against PGA.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct FragilityCurve {
     /// The vehicle's name.
     pub vehicle: String,
     /// The field, by index.
     pub field: usize,
     /// The limit state: leaving the lane (displacement beyond the lane limit).
-    pub limit_state: &'static str,
+    pub limit_state: String,
     /// Runs used.
     pub runs: usize,
     /// Runs that exceeded.
     pub exceeded: usize,
     /// The fit, or why there is none.
-    pub fit: Result<Fragility, String>,
-    /// Observed fraction exceeding at each PGA level: (PGA [m/s^2], fraction, runs).
-    pub observed: Vec<(f64, f64, usize)>,
+    pub fit: FragilityFit,
+    /// Observed fraction exceeding at each PGA level, by increasing PGA.
+    pub observed: Vec<ObservedLevel>,
 }
 
 /// Key of a number in a map (exact: values come from the same expansion).
@@ -193,18 +247,31 @@ pub fn fragility_curves(runs: &[StudyRun], done: &[(usize, RunMeasures)]) -> Vec
                 e.1 += usize::from(y);
                 e.2 += 1;
             }
-            let mut observed: Vec<(f64, f64, usize)> = levels
+            let mut observed: Vec<ObservedLevel> = levels
                 .into_values()
-                .map(|(a, y, n)| (a, y as f64 / n as f64, n))
+                .map(|(a, y, n)| ObservedLevel {
+                    pga_m_s2: a,
+                    fraction: y as f64 / n as f64,
+                    runs: n,
+                })
                 .collect();
-            observed.sort_by(|a, b| a.0.total_cmp(&b.0));
+            observed.sort_by(|a, b| a.pga_m_s2.total_cmp(&b.pga_m_s2));
             FragilityCurve {
                 vehicle,
                 field,
-                limit_state: "lateral displacement beyond the lane limit",
+                limit_state: "lateral displacement beyond the lane limit".to_owned(),
                 runs: outcomes.len(),
                 exceeded: outcomes.iter().filter(|o| o.1).count(),
-                fit: fit_lognormal(&outcomes).map_err(|e| e.to_string()),
+                fit: match fit_lognormal(&outcomes) {
+                    Ok(f) => FragilityFit::Fitted {
+                        median_pga_m_s2: f.median,
+                        dispersion: f.dispersion,
+                        log_likelihood: f.log_likelihood,
+                    },
+                    Err(e) => FragilityFit::NoFit {
+                        reason: e.to_string(),
+                    },
+                },
                 observed,
             }
         })

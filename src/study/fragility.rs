@@ -9,7 +9,7 @@
 use serde::Serialize;
 
 /// A fitted fragility curve.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct Fragility {
     /// Median capacity theta: the intensity with a 50 % probability of exceedance.
     pub median: f64,

@@ -8,7 +8,10 @@ pub mod fragility;
 pub mod run;
 pub mod spec;
 
-pub use aggregate::{curves, fragility_curves, ranking, Axis, Curve, FragilityCurve, RunMeasures};
+pub use aggregate::{
+    curves, fragility_curves, ranking, Axis, Curve, CurvePoint, FragilityCurve, FragilityFit,
+    ObservedLevel, RunMeasures,
+};
 pub use fragility::{fit_lognormal, Fragility, FragilityError};
 pub use run::{run_all, run_one};
 pub use spec::{

@@ -19,7 +19,7 @@ pub const MAX_RUNS: usize = 100_000;
 pub const DEFAULT_LANE_WIDTH_M: f64 = 3.5;
 
 /// A vehicle: a preset's name or every parameter.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(untagged)]
 pub enum VehicleSpec {
     /// `"car"`, `"bus"` or `"truck"` (the service also takes its stored vehicles' names).
@@ -42,7 +42,7 @@ impl VehicleSpec {
 
 /// Values of a swept quantity: a list, or a range `{"from", "to", "step"}` (both ends
 /// included when `to` is reached within a millionth of a step).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(untagged)]
 pub enum Values {
     /// These values.
@@ -87,7 +87,7 @@ impl Values {
 }
 
 /// Where the runs of a sweep start.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Origins {
     /// The bridge entry: the deck's first node travelling towards increasing chainage,
@@ -102,7 +102,7 @@ pub enum Origins {
 }
 
 /// How the excitation is scaled.
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum PgaLevels {
     /// As recorded.
@@ -117,7 +117,7 @@ pub enum PgaLevels {
 }
 
 /// A product of the swept quantities.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Sweep {
     /// The vehicles (default: car, bus, truck).
@@ -144,9 +144,13 @@ pub struct Sweep {
 }
 
 /// One vehicle given explicitly, as in a traffic snapshot.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ExplicitRun {
+    /// Your name for the vehicle (a plate, a detector's id), echoed in runs and rankings.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(max_length = 200)]
+    pub label: Option<String>,
     /// The vehicle.
     pub vehicle: VehicleSpec,
     /// Chainage of its centre of gravity when the shaking starts [m].
@@ -165,7 +169,7 @@ pub struct ExplicitRun {
 }
 
 /// The paper's studies, by name.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum PaperStudy {
     /// Fig. 6: the speed sweep and the origin sweep together.
@@ -177,7 +181,7 @@ pub enum PaperStudy {
 }
 
 /// A study.
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct StudySpec {
     /// One of the paper's studies (added to `sweeps` and `runs`).
@@ -209,6 +213,8 @@ pub struct StudySpec {
 /// One run of a study, resolved.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StudyRun {
+    /// The label of an explicit run.
+    pub label: Option<String>,
     /// Index of its field in the study's list.
     pub field: usize,
     /// The scenario (its `excitation_scale` carries the PGA level).
@@ -284,7 +290,11 @@ impl StudySpec {
             }
             s
         };
-        let push = |out: &mut Vec<StudyRun>, at: &str, field: usize, scenario: Scenario| {
+        let push = |out: &mut Vec<StudyRun>,
+                    at: &str,
+                    field: usize,
+                    scenario: Scenario,
+                    label: Option<String>| {
             let origin_chainage_m = scenario
                 .validate(fields[field])
                 .map_err(|e: SimError| format!("{at}: {e}"))?;
@@ -292,6 +302,7 @@ impl StudySpec {
                 return Err(format!("the study has more than {MAX_RUNS} runs"));
             }
             out.push(StudyRun {
+                label,
                 field,
                 pga_m_s2: pgas[field] * scenario.excitation_scale,
                 origin_chainage_m,
@@ -378,7 +389,7 @@ impl StudySpec {
                                         s.travel = travel;
                                         s.lane_offset_m = lane;
                                         s.excitation_scale = scale;
-                                        push(&mut out, &at, field, s)?;
+                                        push(&mut out, &at, field, s, None)?;
                                     }
                                 }
                             }
@@ -396,11 +407,14 @@ impl StudySpec {
                     fields.len()
                 ));
             }
+            if run.label.as_ref().is_some_and(|l| l.chars().count() > 200) {
+                return Err(format!("{at}.label: at most 200 characters"));
+            }
             let vehicle = run.vehicle.params().map_err(|e| format!("{at}: {e}"))?;
             let mut s = base(vehicle, Origin::ChainageM(run.chainage_m), run.speed_m_s);
             s.travel = run.travel;
             s.lane_offset_m = run.lane_offset_m;
-            push(&mut out, &at, run.field, s)?;
+            push(&mut out, &at, run.field, s, run.label.clone())?;
         }
         Ok(out)
     }

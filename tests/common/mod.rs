@@ -215,3 +215,71 @@ pub fn wait_for(c: &Client, s: &Server, id: &str, state: &str, limit: Duration) 
         std::thread::sleep(Duration::from_millis(50));
     }
 }
+
+/// The README tour's files, as the formats they imitate write them: a PEER AT2 record
+/// (1500 steps of 0.01 s, in g), a node table of nine deck nodes over 400 m
+/// (`node_id,x_m`) and three OpenSees `Node` recorder files written with `-time`
+/// (`t a_1 ... a_9` per step, m/s^2) whose amplification along the deck differs by
+/// direction. Returns (AT2, node table, [X, Y, Z] recorder outputs).
+pub fn tour_files() -> (String, String, [String; 3]) {
+    let (dt, n) = (0.01, 1500);
+    let ground_g: Vec<f64> = (0..n)
+        .map(|k| {
+            let t = k as f64 * dt;
+            0.25 * (t / 3.0).min(1.0)
+                * (-(t - 6.0).max(0.0) / 4.0).exp()
+                * (std::f64::consts::TAU * 1.1 * t).sin()
+        })
+        .collect();
+    let mut at2 = String::from(
+        "PEER NGA STRONG MOTION DATABASE RECORD\nSynthetic, tour test, component 090\n\
+         ACCELERATION TIME SERIES IN UNITS OF G\n",
+    );
+    at2.push_str(&format!("NPTS=  {n}, DT=   .0100 SEC\n"));
+    for chunk in ground_g.chunks(5) {
+        let line: Vec<String> = chunk.iter().map(|a| format!("{a:15.7E}")).collect();
+        at2.push_str(&line.join(""));
+        at2.push('\n');
+    }
+    let nodes: Vec<(u32, f64)> = (0..9).map(|i| (101 + i, 50.0 * i as f64)).collect();
+    let mut table = String::from("node_id,x_m\n");
+    for (id, x) in &nodes {
+        table.push_str(&format!("{id},{x}\n"));
+    }
+    let recorder = |amplify: f64| {
+        let mut out = String::new();
+        for (k, a) in ground_g.iter().enumerate() {
+            out.push_str(&format!("{:.2}", k as f64 * dt));
+            for (j, _) in nodes.iter().enumerate() {
+                let shape = (std::f64::consts::PI * j as f64 / 8.0).sin();
+                out.push_str(&format!(" {:.6e}", 9.81 * a * (1.0 + amplify * shape)));
+            }
+            out.push('\n');
+        }
+        out
+    };
+    (at2, table, [recorder(0.2), recorder(1.5), recorder(0.8)])
+}
+
+/// A new API key of a new tenant `name`, made with `quakedrive keys create`.
+pub fn create_key(db: &Db, name: &str) -> String {
+    create_key_of(db, name, name)
+}
+
+/// A new API key named `name` of the tenant `tenant`.
+pub fn create_key_of(db: &Db, name: &str, tenant: &str) -> String {
+    let out = Command::new(env!("CARGO_BIN_EXE_quakedrive"))
+        .args(["keys", "create", "--name", name, "--tenant", tenant])
+        .args(db.args())
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines.len(), 1, "only the key is printed: {text}");
+    lines[0].to_owned()
+}

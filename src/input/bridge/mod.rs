@@ -34,7 +34,7 @@ use serde::{Deserialize, Serialize};
 use super::InputError;
 
 /// One deck node: its id as the FE model names it and its chainage along the deck axis [m].
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct DeckNode {
     /// The node's id (tag) as the FE model and its output files name it.
     pub id: String,
