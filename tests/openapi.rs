@@ -1,7 +1,7 @@
 //! The committed OpenAPI document is the one the code generates, and it documents every
 //! operation: a summary, every parameter described, errors as problem documents.
 
-use quakedrive::service::openapi::document_json;
+use quakedrive::service::api::document_json;
 use serde_json::Value;
 
 const COMMITTED: &str = include_str!("../openapi/openapi.json");

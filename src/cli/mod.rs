@@ -694,7 +694,7 @@ fn run(cli: Cli) -> Result<(), String> {
             }
         }
         Command::Openapi => {
-            print!("{}", crate::service::openapi::document_json());
+            print!("{}", crate::service::api::document_json());
             Ok(())
         }
         Command::Keys { command } => keys(command),

@@ -8,8 +8,8 @@ use axum::http::header;
 use axum::http::request::Parts;
 use sha2::{Digest, Sha256};
 
-use super::api::ApiState;
 use super::error::ApiError;
+use super::state::ApiState;
 use super::store::{now_rfc3339, Store};
 
 /// The tenant of the request's API key.

@@ -5,9 +5,6 @@
 //! ([`crate::modal`]) and stores it as a bridge response, exactly like an uploaded one.
 //! No FE program involved.
 
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
-
 use axum::extract::rejection::QueryRejection;
 use axum::extract::{Path, Query, Request, State};
 use axum::http::{header, StatusCode};
@@ -17,16 +14,13 @@ use serde::{Deserialize, Serialize};
 use serde_json::json;
 use sqlx::Row;
 
-use super::api::{json_error, ApiState};
 use super::auth::Tenant;
 use super::error::ApiError;
-use super::queue::Claim;
+use super::state::{json_error, ApiState};
 use super::store::{now_rfc3339, InputTable, JobState, NewJob, Store};
 use super::uploads::{off_thread, require_owned, uploads};
-use super::worker::Outcome;
-use super::Shared;
 use crate::input::assemble::absolute_deck;
-use crate::modal::{deck_response, Integrator, ModalModel, ModalOptions};
+use crate::modal::{Integrator, ModalModel, ModalOptions};
 
 /// A stored modal bridge model.
 #[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
@@ -153,17 +147,12 @@ impl Store {
         after: Option<&str>,
         limit: i64,
     ) -> Result<Vec<BridgeModelInfo>, sqlx::Error> {
-        let rows = sqlx::query(
-            "SELECT * FROM bridge_models
-             WHERE tenant = $3
-               AND ($1 IS NULL OR (created_at, id) > (SELECT created_at, id FROM bridge_models WHERE id = $1 AND tenant = $3))
-             ORDER BY created_at, id LIMIT $2",
-        )
-        .bind(after)
-        .bind(limit)
-        .bind(tenant)
-        .fetch_all(self.pool())
-        .await?;
+        let rows = sqlx::query(&super::paging::page_sql("bridge_models", "*"))
+            .bind(after)
+            .bind(limit)
+            .bind(tenant)
+            .fetch_all(self.pool())
+            .await?;
         rows.iter()
             .map(|row| Ok(model_info(row, &unpack(row)?)))
             .collect()
@@ -212,7 +201,7 @@ impl Store {
         Ok(Some(Vec::new()))
     }
 
-    async fn bridge_model(
+    pub(super) async fn bridge_model(
         &self,
         tenant: &str,
         id: &str,
@@ -277,7 +266,7 @@ async fn store_bridge_model(
     request: Request,
 ) -> Result<Response, ApiError> {
     let files = uploads(request, "model.json").await?;
-    let Query(query) = query.map_err(super::api::query_error)?;
+    let Query(query) = query.map_err(super::state::query_error)?;
     let name = query.name.unwrap_or_else(|| "bridge model".to_owned());
     let damping =
         crate::input::modal_report::damping_from(query.damping_ratio, query.rayleigh.as_deref())
@@ -434,7 +423,7 @@ pub async fn list_bridge_models(
     Tenant(tenant): Tenant,
     query: Result<Query<super::paging::PageQuery>, QueryRejection>,
 ) -> Result<Json<BridgeModelPage>, ApiError> {
-    let Query(q) = query.map_err(super::api::query_error)?;
+    let Query(q) = query.map_err(super::state::query_error)?;
     let limit = q.limit()?;
     let items = state
         .shared
@@ -507,8 +496,8 @@ pub async fn get_bridge_model(
         ("Idempotency-Key" = Option<String>, Header, description = "A key of yours: a retried POST with the same key returns the first job (200)")),
     request_body = ResponseRequest,
     responses(
-        (status = 202, description = "Accepted as a job (`kind`: `deck_response`); `Location` names it (`/v1/response-jobs/{job}`). A worker computes the response by modal superposition (well under a second for 400 modes at 91 nodes) and stores it as a bridge response of the model's bridge under that ground motion, as an upload would be, with the job's id", body = super::api::JobOut),
-        (status = 200, description = "A job with this Idempotency-Key exists: that job", body = super::api::JobOut),
+        (status = 202, description = "Accepted as a job (`kind`: `deck_response`); `Location` names it (`/v1/response-jobs/{job}`). A worker computes the response by modal superposition (well under a second for 400 modes at 91 nodes) and stores it as a bridge response of the model's bridge under that ground motion, as an upload would be, with the job's id", body = super::state::JobOut),
+        (status = 200, description = "A job with this Idempotency-Key exists: that job", body = super::state::JobOut),
         (status = 400, description = "No such ground motion, or an option out of range (named)", body = super::openapi::Problem, content_type = "application/problem+json"),
         (status = 404, description = "No such bridge model", body = super::openapi::Problem, content_type = "application/problem+json"),
         (status = 503, description = "The queue is full; retry after `Retry-After` seconds", body = super::openapi::Problem, content_type = "application/problem+json"),
@@ -598,153 +587,39 @@ pub async fn compute_response(
         runs: 1,
         inputs: &inputs,
     };
-    super::api::enqueue(&state, &headers, new, &tenant).await
+    super::state::enqueue(&state, &headers, new, &tenant).await
 }
 
 /// A deck-response job as stored: whose, which model, what was asked.
 #[derive(Debug, Serialize, Deserialize)]
-struct ResponseJob {
-    tenant: String,
-    bridge_model: String,
-    request: ResponseRequest,
-}
-
-/// Runs a deck-response job: computes the response and stores it under the job's id
-/// (so that a second attempt after a crash finds it instead of storing another).
-///
-/// The computation is one call of the pure library (at most a few seconds: responses are
-/// capped at 3e7 values), so `stop` (a cancellation or the end of the shutdown grace
-/// period) is looked at before it and before the response is stored, not inside it.
-pub(super) async fn run_response_job(
-    shared: &Arc<Shared>,
-    claim: &Claim,
-    stop: &AtomicBool,
-) -> Outcome {
-    if stop.load(Ordering::SeqCst) {
-        return Outcome::Stopped;
-    }
-    let job_id = claim.job.id.clone();
-    let job: ResponseJob = match serde_json::from_str(&claim.job.request) {
-        Ok(j) => j,
-        Err(e) => return Outcome::Failed(format!("stored request unreadable: {e}")),
-    };
-    match shared.store.stored_runs(&job_id, 0..1).await {
-        Ok(done) if !done.is_empty() => return Outcome::Done,
-        Ok(_) => {}
-        Err(e) => return Outcome::Retry(format!("store: {e}")),
-    }
-    let (info, model) = match shared
-        .store
-        .bridge_model(&job.tenant, &job.bridge_model)
-        .await
-    {
-        Ok(Some(found)) => found,
-        Ok(None) => return Outcome::Failed(format!("no bridge model {}", job.bridge_model)),
-        Err(e) => return Outcome::Retry(format!("store: {e}")),
-    };
-    let request = job.request;
-    let ground = match shared
-        .store
-        .ground_motion_series(&request.ground_motion)
-        .await
-    {
-        Ok(Some(g)) => g,
-        Ok(None) => {
-            return Outcome::Failed(format!(
-                "ground_motion: no ground motion {}",
-                request.ground_motion
-            ))
-        }
-        Err(e) => return Outcome::Retry(format!("store: {e}")),
-    };
-    let options = ModalOptions {
-        dt_s: request.dt_s,
-        duration_s: request.duration_s,
-        modes: request.modes,
-        integrator: request.integrator,
-    };
-    let file = format!("{}.modal", info.name);
-    let model_id = job.bridge_model.clone();
-    let computed = shared
-        .solver
-        .run(move || {
-            let components = [
-                ground.component(0),
-                ground.component(1),
-                ground.component(2),
-            ];
-            let recording = deck_response(&model, ground.dt_s(), components, &options)
-                .map_err(|e| e.to_string())?;
-            stored_response(&recording, &ground, &model_id, &file, &options)
-        })
-        .await;
-    if stop.load(Ordering::SeqCst) {
-        return Outcome::Stopped;
-    }
-    let (deck, source) = match computed {
-        Some(Ok(done)) => done,
-        Some(Err(e)) => return Outcome::Failed(e),
-        None => {
-            return Outcome::Failed(
-                "the computation panicked (a bug: the log has the cause)".into(),
-            )
-        }
-    };
-    let name = request
-        .name
-        .clone()
-        .unwrap_or_else(|| format!("{} (modal)", info.name));
-    let inserted = shared
-        .store
-        .insert_bridge_response(
-            job_id.clone(),
-            &job.tenant,
-            &name,
-            (&request.ground_motion, Some(&info.bridge_id)),
-            &deck,
-            &source,
-        )
-        .await;
-    if let Err(e) = inserted {
-        // An earlier attempt stored it and crashed before recording the run.
-        match shared
-            .store
-            .owner(InputTable::BridgeResponses, &job_id)
-            .await
-        {
-            Ok(Some(_)) => {}
-            _ => return Outcome::Retry(format!("storing the response: {e}")),
-        }
-    }
-    let summary = json!({"bridge_response_id": job_id, "notes": source["notes"]}).to_string();
-    match shared.store.put_run(&job_id, 0, &summary, None).await {
-        Ok(()) => Outcome::Done,
-        Err(e) => Outcome::Retry(format!("store: {e}")),
-    }
+pub(super) struct ResponseJob {
+    pub(super) tenant: String,
+    pub(super) bridge_model: String,
+    pub(super) request: ResponseRequest,
 }
 
 /// `GET /v1/response-jobs/{id}`: a deck-response job, with the response once computed.
 #[utoipa::path(get, path = "/v1/response-jobs/{id}", tag = "bridges",
     params(("id" = String, Path, description = "The job's id")),
     responses(
-        (status = 200, description = "The job (state, attempts, error), as every job endpoint answers it; once succeeded, `notes` (modes used, their effective mass, warnings) and `links.bridge_response`, the computed response (its id is the job's)", body = super::api::JobOut),
+        (status = 200, description = "The job (state, attempts, error), as every job endpoint answers it; once succeeded, `notes` (modes used, their effective mass, warnings) and `links.bridge_response`, the computed response (its id is the job's)", body = super::state::JobOut),
         (status = 404, description = "No such deck-response job (or another tenant's)", body = super::openapi::Problem, content_type = "application/problem+json"),
     ))]
 pub async fn get_response_job(
     State(state): State<ApiState>,
     Tenant(tenant): Tenant,
     Path(id): Path<String>,
-) -> Result<Json<super::api::JobOut>, ApiError> {
+) -> Result<Json<super::state::JobOut>, ApiError> {
     let job = response_job(&state, &id, &tenant).await?;
     if job.state != JobState::Succeeded {
-        return Ok(Json(super::api::job_out(job)));
+        return Ok(Json(super::state::job_out(job)));
     }
     let run = state.shared.store.runs(&id).await?;
     let summary: serde_json::Value = run
         .first()
         .and_then(|s| serde_json::from_str(s).ok())
         .unwrap_or_default();
-    let mut out = super::api::job_out(job);
+    let mut out = super::state::job_out(job);
     out.notes = Some(serde_json::from_value(summary["notes"].clone()).unwrap_or_default());
     Ok(Json(out))
 }
@@ -753,7 +628,7 @@ pub async fn get_response_job(
 #[utoipa::path(post, path = "/v1/response-jobs/{id}/cancel", tag = "bridges",
     params(("id" = String, Path, description = "The job's id")),
     responses(
-        (status = 202, description = "Cancellation asked; the job as it is now. A queued job is cancelled at once; a running one when its computation ends (a few seconds at most), and its response is not stored", body = super::api::JobOut),
+        (status = 202, description = "Cancellation asked; the job as it is now. A queued job is cancelled at once; a running one when its computation ends (a few seconds at most), and its response is not stored", body = super::state::JobOut),
         (status = 404, description = "No such deck-response job (or another tenant's)", body = super::openapi::Problem, content_type = "application/problem+json"),
         (status = 409, description = "The job has already ended", body = super::openapi::Problem, content_type = "application/problem+json"),
     ))]
@@ -763,7 +638,7 @@ pub async fn cancel_response_job(
     Path(id): Path<String>,
 ) -> Result<Response, ApiError> {
     let job = response_job(&state, &id, &tenant).await?;
-    super::api::cancel_job(&state, job).await
+    super::state::cancel_job(&state, job).await
 }
 
 async fn response_job(

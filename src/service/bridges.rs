@@ -9,9 +9,9 @@ use axum::Json;
 use serde::{Deserialize, Serialize};
 use sqlx::Row;
 
-use super::api::ApiState;
 use super::auth::Tenant;
 use super::error::ApiError;
+use super::state::ApiState;
 use super::store::{now_rfc3339, Store};
 use crate::input::bridge::nodes::read_node_table;
 use crate::input::bridge::DeckNode;
@@ -115,12 +115,10 @@ impl Store {
         after: Option<&str>,
         limit: i64,
     ) -> Result<Vec<BridgeInfo>, sqlx::Error> {
-        let rows = sqlx::query(
-            "SELECT id, name, created_at, nodes, length_m FROM bridges
-             WHERE tenant = $3
-               AND ($1 IS NULL OR (created_at, id) > (SELECT created_at, id FROM bridges WHERE id = $1 AND tenant = $3))
-             ORDER BY created_at, id LIMIT $2",
-        )
+        let rows = sqlx::query(&super::paging::page_sql(
+            "bridges",
+            "id, name, created_at, nodes, length_m",
+        ))
         .bind(after)
         .bind(limit)
         .bind(tenant)
@@ -234,7 +232,7 @@ pub async fn create_bridge(
     query: Result<Query<NewBridgeQuery>, axum::extract::rejection::QueryRejection>,
     body: Result<String, axum::extract::rejection::StringRejection>,
 ) -> Result<Response, ApiError> {
-    let Query(query) = query.map_err(super::api::query_error)?;
+    let Query(query) = query.map_err(super::state::query_error)?;
     let body = body.map_err(|e| {
         if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
             ApiError::TooLarge(format!("a node table is at most 2 MB: {}", e.body_text()))

@@ -115,12 +115,10 @@ impl Store {
         after: Option<&str>,
         limit: i64,
     ) -> Result<Vec<GroundMotionInfo>, sqlx::Error> {
-        let rows = sqlx::query(
-            "SELECT id, name, created_at, dt_s, samples FROM ground_motions
-             WHERE tenant = $3
-               AND ($1 IS NULL OR (created_at, id) > (SELECT created_at, id FROM ground_motions WHERE id = $1))
-             ORDER BY created_at, id LIMIT $2",
-        )
+        let rows = sqlx::query(&super::paging::page_sql(
+            "ground_motions",
+            "id, name, created_at, dt_s, samples",
+        ))
         .bind(after)
         .bind(limit)
         .bind(tenant)
@@ -266,12 +264,10 @@ impl Store {
         after: Option<&str>,
         limit: i64,
     ) -> Result<Vec<BridgeResponseInfo>, sqlx::Error> {
-        let rows = sqlx::query(
-            "SELECT id, name, created_at, ground_motion_id, bridge_id, dt_s, steps, nodes, has_torsion FROM bridge_responses
-             WHERE tenant = $3
-               AND ($1 IS NULL OR (created_at, id) > (SELECT created_at, id FROM bridge_responses WHERE id = $1 AND tenant = $3))
-             ORDER BY created_at, id LIMIT $2",
-        )
+        let rows = sqlx::query(&super::paging::page_sql(
+            "bridge_responses",
+            "id, name, created_at, ground_motion_id, bridge_id, dt_s, steps, nodes, has_torsion",
+        ))
         .bind(after)
         .bind(limit)
         .bind(tenant)

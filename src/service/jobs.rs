@@ -9,10 +9,10 @@ use axum::response::{IntoResponse, Response};
 use axum::Json;
 use serde::{Deserialize, Serialize};
 
-use super::api::{find_kind, job_out, query_error, ApiState, JobOut};
 use super::auth::Tenant;
 use super::error::ApiError;
 use super::paging::{next_after, PageQuery};
+use super::state::{find_kind, job_out, query_error, ApiState, JobOut};
 use super::store::{job_from_row, Job, JobState, Store};
 
 /// The filters of a job listing.

@@ -9,10 +9,10 @@ use axum::response::{IntoResponse, Response};
 use axum::Json;
 use serde::{Deserialize, Serialize};
 
-use super::api::{json_error, query_error, ApiState};
 use super::auth::{Admin, KeyInfo, NewKey};
 use super::error::ApiError;
 use super::paging::{next_after, PageQuery};
+use super::state::{json_error, query_error, ApiState};
 
 /// `POST /v1/keys`.
 #[derive(Debug, Deserialize, utoipa::ToSchema)]

@@ -21,13 +21,18 @@ pub mod forms;
 pub mod inputs;
 pub mod jobs;
 pub mod keys;
+pub(crate) mod kinds;
 pub mod metrics;
 pub mod openapi;
+pub mod operations;
 pub mod paging;
 pub mod queue;
 pub mod request;
+pub mod runs;
 pub mod signals;
+pub mod simulations;
 pub mod solver_pool;
+pub mod state;
 pub mod store;
 pub mod studies;
 pub mod uploads;
@@ -41,7 +46,8 @@ use std::sync::Arc;
 use tokio::sync::{watch, Notify};
 
 use crate::example::example_field;
-use api::{router, ApiState};
+use api::router;
+use state::ApiState;
 use store::{Database, Store};
 use worker::Shared;
 
@@ -177,7 +183,7 @@ pub async fn run(settings: Settings) -> Result<(), String> {
         solver: solver_pool::SolverPool::new(if runs_jobs { settings.workers } else { 1 })?,
         identity,
         running: worker::Running::default(),
-        studies: studies::StudyCache::default(),
+        studies: kinds::study::StudyCache::default(),
     });
     if runs_jobs {
         shared

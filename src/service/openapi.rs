@@ -3,7 +3,7 @@
 //! bundled in the binary (no CDN: it works on an isolated network).
 //!
 //! `openapi/openapi.json` in the repository is this document as `quakedrive openapi`
-//! prints it; a test fails when the two differ.
+//! prints it (`api::document_json`); a test fails when the two differ.
 
 use serde::Serialize;
 use utoipa::openapi::security::{HttpAuthScheme, HttpBuilder, SecurityScheme};
@@ -74,12 +74,11 @@ impl Modify for BearerKeys {
 )]
 pub struct ApiDoc;
 
-/// The complete document, as served and as committed in `openapi/openapi.json`.
-pub fn document() -> utoipa::openapi::OpenApi {
-    let mut api = super::api::routes().split_for_parts().1;
-    declare_common_errors(&mut api);
-    merge_flattened_objects(&mut api);
-    api
+/// Completes the document the router made from the annotations: the errors every
+/// operation declares, and flattened schemas merged into the objects they mean.
+pub fn finish(api: &mut utoipa::openapi::OpenApi) {
+    declare_common_errors(api);
+    merge_flattened_objects(api);
 }
 
 /// `#[serde(flatten)]` and newtype variants of tagged enums render as
@@ -228,12 +227,3 @@ const COMMON_ERRORS: &[(&str, u16, &str)] = &[
     ("UnsupportedMediaType", 415, "The body is not `application/json`"),
     ("Overloaded", 503, "The server is at its limit of requests, uploads or queued jobs; retry after `Retry-After` seconds"),
 ];
-
-/// [`document`] as the pretty JSON committed in the repository (with a final newline).
-pub fn document_json() -> String {
-    let mut text = document()
-        .to_pretty_json()
-        .unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"));
-    text.push('\n');
-    text
-}

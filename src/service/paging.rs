@@ -40,3 +40,15 @@ pub fn next_after<T>(items: &[T], limit: i64, id: impl Fn(&T) -> String) -> Opti
         .then(|| items.last().map(id))
         .flatten()
 }
+
+/// The statement of a page of the tenant's rows of `table` in creation order: binds
+/// `$1` the cursor (the last id of the previous page, or null), `$2` the page size and
+/// `$3` the tenant. Every listing of inputs pages through it, so they page alike.
+pub fn page_sql(table: &str, columns: &str) -> String {
+    format!(
+        "SELECT {columns} FROM {table}
+         WHERE tenant = $3
+           AND ($1 IS NULL OR (created_at, id) > (SELECT created_at, id FROM {table} WHERE id = $1 AND tenant = $3))
+         ORDER BY created_at, id LIMIT $2"
+    )
+}

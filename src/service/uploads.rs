@@ -11,10 +11,10 @@ use axum::Json;
 use serde::{Deserialize, Serialize};
 use serde_json::json;
 
-use super::api::ApiState;
 use super::auth::Tenant;
 use super::error::ApiError;
 use super::inputs::{BridgeResponseInfo, GroundMotionInfo};
+use super::state::ApiState;
 use super::store::InputTable;
 use crate::input::assemble::absolute_deck;
 use crate::input::axes::AxisMap;
@@ -204,7 +204,7 @@ async fn store_uploaded_ground_motion(
     // sending it would otherwise meet a closed connection instead of the problem.
     let name = query.as_ref().ok().and_then(|q| q.name.clone());
     let files = uploads(request, name.as_deref().unwrap_or("upload")).await?;
-    let Query(query) = query.map_err(super::api::query_error)?;
+    let Query(query) = query.map_err(super::state::query_error)?;
     let options = read_options(query.format.as_deref(), query.units.as_deref(), query.dt_s)?;
     let axes = query
         .axes
@@ -364,7 +364,7 @@ pub async fn create_synthetic_ground_motion(
     Tenant(tenant): Tenant,
     body: Result<Json<SyntheticRequest>, axum::extract::rejection::JsonRejection>,
 ) -> Result<Response, ApiError> {
-    let Json(request) = body.map_err(super::api::json_error)?;
+    let Json(request) = body.map_err(super::state::json_error)?;
     let name = request.name.unwrap_or_else(|| "synthetic".to_owned());
     let spec = request.spec;
     let (motion, source, measures) = off_thread(move || {
@@ -559,7 +559,7 @@ pub async fn upload_bridge_response(
 ) -> Result<Response, ApiError> {
     // The body first, as for records: errors then reach a client that is still sending.
     let files = uploads(request, "deck.json").await?;
-    let Query(query) = query.map_err(super::api::query_error)?;
+    let Query(query) = query.map_err(super::state::query_error)?;
     let units = read_options(None, query.units.as_deref(), None)?.units;
     // Named by the request but not the tenant's: a bad request rather than a 404.
     require_owned(
@@ -735,7 +735,7 @@ pub async fn list_bridge_responses(
     Tenant(tenant): Tenant,
     query: Result<Query<super::paging::PageQuery>, QueryRejection>,
 ) -> Result<Json<BridgeResponsePage>, ApiError> {
-    let Query(q) = query.map_err(super::api::query_error)?;
+    let Query(q) = query.map_err(super::state::query_error)?;
     let limit = q.limit()?;
     let items = state
         .shared

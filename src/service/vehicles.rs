@@ -9,10 +9,10 @@ use axum::Json;
 use serde::{Deserialize, Serialize};
 use sqlx::Row;
 
-use super::api::ApiState;
 use super::auth::Tenant;
 use super::error::ApiError;
 use super::request::{SimulationRequest, VehicleSpec};
+use super::state::ApiState;
 use super::store::{now_rfc3339, Store};
 use crate::sim::{Preset, VehicleParams};
 
@@ -217,7 +217,7 @@ pub async fn list_vehicles(
         axum::extract::rejection::QueryRejection,
     >,
 ) -> Result<Json<VehiclePage>, ApiError> {
-    let axum::extract::Query(q) = query.map_err(super::api::query_error)?;
+    let axum::extract::Query(q) = query.map_err(super::state::query_error)?;
     let limit = q.limit()?;
     // A tenant has few vehicles (each is a parameter set): listed whole, then paged.
     let mut all: Vec<VehicleOut> = Preset::ALL.into_iter().map(preset_out).collect();
@@ -271,7 +271,7 @@ pub async fn create_vehicle(
     Tenant(tenant): Tenant,
     body: Result<Json<NewVehicle>, axum::extract::rejection::JsonRejection>,
 ) -> Result<Response, ApiError> {
-    let Json(new) = body.map_err(super::api::json_error)?;
+    let Json(new) = body.map_err(super::state::json_error)?;
     let name = new.name.trim();
     if name.is_empty() || name.len() > 100 {
         return Err(ApiError::BadRequest(

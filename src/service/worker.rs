@@ -11,16 +11,13 @@ use tokio::sync::{watch, Notify};
 
 use super::inputs::FieldCache;
 use super::queue::Claim;
-use super::request::{FieldRef, NamedField, SimulationRequest};
+use super::request::{FieldRef, NamedField};
 use super::store::Store;
-use crate::sim::{ExcitationField, HistoryRequest, Simulation, SolverOptions, TimeHistory};
-
-/// Steps between two looks at the cancel flag inside a run.
-const STEPS_PER_CHECK: usize = 2000;
+use crate::sim::ExcitationField;
 
 /// How a shard ended, for the queue.
 #[derive(Debug)]
-pub(super) enum Outcome {
+pub(crate) enum Outcome {
     /// Every run stored.
     Done,
     /// Stopped by its flag: cancelled, its job failed elsewhere, lease lost, or shutdown.
@@ -55,7 +52,7 @@ pub struct Shared {
     /// The shards this process runs, with their stop flags.
     pub running: Running,
     /// Studies whose shards run here, expanded.
-    pub studies: super::studies::StudyCache,
+    pub studies: super::kinds::study::StudyCache,
 }
 
 /// A worker process as the queue knows it.
@@ -319,11 +316,7 @@ async fn run_shard(shared: &Arc<Shared>, claim: Claim, interrupt: &watch::Receiv
     tracing::info!(job = %id, kind = %claim.job.kind, shard = claim.shard_index,
         runs = ?claim.runs, attempt = claim.attempts, worker = %shared.identity.id, "shard started");
     let _ = shared.changes.send(id.clone());
-    let outcome = match claim.job.kind.as_str() {
-        "study" => super::studies::run_shard(shared, &claim, &stop).await,
-        "deck_response" => super::bridge_models::run_response_job(shared, &claim, &stop).await,
-        _ => run_simulation(shared, &claim, &stop).await,
-    };
+    let outcome = super::kinds::run(shared, &claim, &stop).await;
     let (store, worker) = (&shared.store, shared.identity.id.as_str());
     let recorded = match &outcome {
         Outcome::Done => store.complete_shard(&claim, worker).await.map(|job| {
@@ -357,81 +350,4 @@ async fn run_shard(shared: &Arc<Shared>, claim: Claim, interrupt: &watch::Receiv
     shared.metrics.shard_ended(started.elapsed());
     let _ = shared.changes.send(id.clone());
     tracing::info!(job = %id, shard = claim.shard_index, outcome = ?outcome, "shard ended");
-}
-
-/// The runs of a simulation's shard, one after the other (those already stored, by an
-/// attempt before a crash, are skipped).
-async fn run_simulation(shared: &Arc<Shared>, claim: &Claim, stop: &Arc<AtomicBool>) -> Outcome {
-    let id = &claim.job.id;
-    let request: SimulationRequest = match serde_json::from_str(&claim.job.request) {
-        Ok(r) => r,
-        Err(e) => return Outcome::Failed(format!("stored request unreadable: {e}")),
-    };
-    let field = match shared.field(&request.field).await {
-        Ok(f) => f,
-        Err(FieldError::Client(e)) => return Outcome::Failed(e),
-        Err(FieldError::Store(e)) => return Outcome::Retry(format!("store: {e}")),
-    };
-    let scenarios = match request.scenarios(&field) {
-        Ok(s) => s,
-        Err(e) => return Outcome::Failed(e),
-    };
-    let options = request.solver.unwrap_or_default();
-    let history = match request.history.as_ref().map(|h| h.request()).transpose() {
-        Ok(h) => h,
-        Err(e) => return Outcome::Failed(e),
-    };
-    let stored = match shared.store.stored_runs(id, claim.runs.clone()).await {
-        Ok(s) => s,
-        Err(e) => return Outcome::Retry(format!("store: {e}")),
-    };
-    for (index, scenario) in scenarios.into_iter().enumerate() {
-        if !claim.runs.contains(&index) || stored.contains(&(index as i64)) {
-            continue;
-        }
-        let (field, stop_flag, history) = (field.clone(), stop.clone(), history.clone());
-        let run = shared
-            .solver
-            .run(move || run_one(&field, &scenario, &options, history.as_ref(), &stop_flag))
-            .await;
-        match run {
-            Some(Ok(Some((summary, history)))) => {
-                let stored = shared
-                    .store
-                    .put_run(id, index, &summary, history.as_ref())
-                    .await;
-                if let Err(e) = stored {
-                    return Outcome::Retry(format!("storing run {index}: {e}"));
-                }
-                let _ = shared.changes.send(id.clone());
-            }
-            Some(Ok(None)) => return Outcome::Stopped,
-            Some(Err(e)) => return Outcome::Failed(format!("run {index}: {e}")),
-            None => {
-                return Outcome::Failed(format!(
-                    "run {index} panicked (a bug: the log has the cause)"
-                ))
-            }
-        }
-    }
-    Outcome::Done
-}
-
-/// One vehicle run on a blocking thread; `None` when stopped.
-fn run_one(
-    field: &ExcitationField,
-    scenario: &crate::sim::Scenario,
-    options: &SolverOptions,
-    history: Option<&HistoryRequest>,
-    stop: &AtomicBool,
-) -> Result<Option<(String, Option<TimeHistory>)>, String> {
-    let mut sim = Simulation::new(field, scenario, options, history).map_err(|e| e.to_string())?;
-    while sim.advance(STEPS_PER_CHECK) {
-        if stop.load(Ordering::Relaxed) {
-            return Ok(None);
-        }
-    }
-    let out = sim.finish();
-    let summary = serde_json::to_string(&out.summary).map_err(|e| e.to_string())?;
-    Ok(Some((summary, history.map(|_| out.history))))
 }

@@ -1,0 +1,90 @@
+//! A simulation's shard: its runs one after the other (those already stored, by an
+//! attempt before a crash, are skipped).
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+use crate::service::queue::Claim;
+use crate::service::request::SimulationRequest;
+use crate::service::worker::{FieldError, Outcome, Shared};
+use crate::sim::{ExcitationField, HistoryRequest, Simulation, SolverOptions, TimeHistory};
+
+/// Steps between two looks at the stop flag: a few milliseconds of work.
+const STEPS_PER_CHECK: usize = 2000;
+
+/// The runs of a simulation's shard, one after the other (those already stored, by an
+/// attempt before a crash, are skipped).
+pub(crate) async fn run(shared: &Arc<Shared>, claim: &Claim, stop: &Arc<AtomicBool>) -> Outcome {
+    let id = &claim.job.id;
+    let request: SimulationRequest = match serde_json::from_str(&claim.job.request) {
+        Ok(r) => r,
+        Err(e) => return Outcome::Failed(format!("stored request unreadable: {e}")),
+    };
+    let field = match shared.field(&request.field).await {
+        Ok(f) => f,
+        Err(FieldError::Client(e)) => return Outcome::Failed(e),
+        Err(FieldError::Store(e)) => return Outcome::Retry(format!("store: {e}")),
+    };
+    let scenarios = match request.scenarios(&field) {
+        Ok(s) => s,
+        Err(e) => return Outcome::Failed(e),
+    };
+    let options = request.solver.unwrap_or_default();
+    let history = match request.history.as_ref().map(|h| h.request()).transpose() {
+        Ok(h) => h,
+        Err(e) => return Outcome::Failed(e),
+    };
+    let stored = match shared.store.stored_runs(id, claim.runs.clone()).await {
+        Ok(s) => s,
+        Err(e) => return Outcome::Retry(format!("store: {e}")),
+    };
+    for (index, scenario) in scenarios.into_iter().enumerate() {
+        if !claim.runs.contains(&index) || stored.contains(&(index as i64)) {
+            continue;
+        }
+        let (field, stop_flag, history) = (field.clone(), stop.clone(), history.clone());
+        let run = shared
+            .solver
+            .run(move || run_one(&field, &scenario, &options, history.as_ref(), &stop_flag))
+            .await;
+        match run {
+            Some(Ok(Some((summary, history)))) => {
+                let stored = shared
+                    .store
+                    .put_run(id, index, &summary, history.as_ref())
+                    .await;
+                if let Err(e) = stored {
+                    return Outcome::Retry(format!("storing run {index}: {e}"));
+                }
+                let _ = shared.changes.send(id.clone());
+            }
+            Some(Ok(None)) => return Outcome::Stopped,
+            Some(Err(e)) => return Outcome::Failed(format!("run {index}: {e}")),
+            None => {
+                return Outcome::Failed(format!(
+                    "run {index} panicked (a bug: the log has the cause)"
+                ))
+            }
+        }
+    }
+    Outcome::Done
+}
+
+/// One vehicle run on a blocking thread; `None` when stopped.
+fn run_one(
+    field: &ExcitationField,
+    scenario: &crate::sim::Scenario,
+    options: &SolverOptions,
+    history: Option<&HistoryRequest>,
+    stop: &AtomicBool,
+) -> Result<Option<(String, Option<TimeHistory>)>, String> {
+    let mut sim = Simulation::new(field, scenario, options, history).map_err(|e| e.to_string())?;
+    while sim.advance(STEPS_PER_CHECK) {
+        if stop.load(Ordering::Relaxed) {
+            return Ok(None);
+        }
+    }
+    let out = sim.finish();
+    let summary = serde_json::to_string(&out.summary).map_err(|e| e.to_string())?;
+    Ok(Some((summary, history.map(|_| out.history))))
+}
