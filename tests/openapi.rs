@@ -107,7 +107,7 @@ fn every_operation_is_documented() {
                 }
             }
             // Uploads: raw files are binary, multipart forms objects of binary parts;
-            // one media type per operation (see src/service/forms.rs).
+            // one media type per operation (see src/service/http/forms.rs).
             if let Some(body) = op["requestBody"]["content"].as_object() {
                 assert_eq!(body.len(), 1, "{at}: one request media type");
                 let (media, content) = body.iter().next().unwrap();

@@ -10,34 +10,15 @@
 //! shards run elsewhere. A shutdown lets running shards finish within a grace period.
 //! docs/service.md and docs/deploy.md have the whole story.
 
-pub mod api;
-pub mod arrays;
-pub mod auth;
-pub mod bridge_models;
-pub mod bridges;
-pub mod embedded;
-pub mod error;
-pub mod forms;
-pub mod inputs;
+pub mod http;
 pub mod jobs;
-pub mod keys;
-pub(crate) mod kinds;
 pub mod metrics;
-pub mod openapi;
-pub mod operations;
-pub mod paging;
-pub mod queue;
-pub mod request;
-pub mod runs;
-pub mod signals;
-pub mod simulations;
-pub mod solver_pool;
-pub mod state;
 pub mod store;
-pub mod studies;
-pub mod uploads;
-pub mod vehicles;
-pub mod worker;
+
+// The paths other crates (tests, benches) and the CLI use.
+pub use http::{api, auth, error, keys, openapi, request};
+pub use jobs::{queue, worker};
+pub use store::{embedded, inputs};
 
 use std::net::SocketAddr;
 use std::sync::atomic::AtomicUsize;
@@ -47,7 +28,7 @@ use tokio::sync::{watch, Notify};
 
 use crate::example::example_field;
 use api::router;
-use state::ApiState;
+use http::state::ApiState;
 use store::{Database, Store};
 use worker::Shared;
 
@@ -180,10 +161,10 @@ pub async fn run(settings: Settings) -> Result<(), String> {
         fields: inputs::FieldCache::default(),
         changes: tokio::sync::broadcast::channel(1024).0,
         metrics: metrics::Metrics::default(),
-        solver: solver_pool::SolverPool::new(if runs_jobs { settings.workers } else { 1 })?,
+        solver: jobs::solver_pool::SolverPool::new(if runs_jobs { settings.workers } else { 1 })?,
         identity,
         running: worker::Running::default(),
-        studies: kinds::study::StudyCache::default(),
+        studies: jobs::kinds::study::StudyCache::default(),
     });
     if runs_jobs {
         shared
@@ -198,7 +179,7 @@ pub async fn run(settings: Settings) -> Result<(), String> {
             .map_err(|e| format!("registering the worker: {e}"))?;
     }
     if let Some(url) = postgres_url {
-        tokio::spawn(signals::listen(shared.clone(), url));
+        tokio::spawn(jobs::signals::listen(shared.clone(), url));
     }
     // Before any job can start and before the address is announced: a SIGTERM sent by
     // whoever read it (a test, systemd, Kubernetes) must find the graceful handler.
@@ -303,10 +284,10 @@ pub async fn list_keys(database: &Database) -> Result<Vec<auth::KeyInfo>, String
     loop {
         let after = all.last().map(|k: &auth::KeyInfo| k.id.clone());
         let page = store
-            .list_keys(after.as_deref(), paging::MAX_LIMIT)
+            .list_keys(after.as_deref(), http::paging::MAX_LIMIT)
             .await
             .map_err(|e| e.to_string())?;
-        let full = page.len() as i64 == paging::MAX_LIMIT;
+        let full = page.len() as i64 == http::paging::MAX_LIMIT;
         all.extend(page);
         if !full {
             return Ok(all);

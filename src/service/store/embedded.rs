@@ -6,11 +6,11 @@
 
 use serde_json::json;
 
-use super::bridge_models::stored_response;
-use super::store::Store;
-use super::uploads::deck_axes_measures;
+use super::Store;
 use crate::example::viaduct::{build_example, record_spec, viaduct_spec};
 use crate::modal::ModalOptions;
+use crate::service::http::bridge_models::stored_response;
+use crate::service::http::uploads::deck_axes_measures;
 
 /// The default's record.
 pub const GROUND_MOTION_ID: &str = "example-viaduct-record";
@@ -21,7 +21,7 @@ pub const BRIDGE_MODEL_ID: &str = "example-viaduct-modes";
 /// The default's deck response to its record.
 pub const BRIDGE_RESPONSE_ID: &str = "example-viaduct-response";
 /// Whose rows they are.
-const TENANT: &str = super::auth::ANONYMOUS;
+const TENANT: &str = crate::service::http::auth::ANONYMOUS;
 const NAME: &str = "example viaduct";
 
 async fn exists(store: &Store, table: &str, id: &str) -> Result<bool, String> {

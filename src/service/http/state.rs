@@ -10,9 +10,9 @@ use axum::Json;
 use serde::Serialize;
 
 use super::error::ApiError;
-use super::store::InputTable;
-use super::store::{Job, JobState, NewJob};
-use super::worker::Shared;
+use crate::service::jobs::worker::Shared;
+use crate::service::store::InputTable;
+use crate::service::store::{Job, JobState, NewJob};
 
 /// Settings the handlers need.
 #[derive(Debug, Clone)]
@@ -36,7 +36,7 @@ pub struct ApiState {
     /// Runs per shard of a study (0: chosen from the study's size).
     pub shard_runs: usize,
     /// What this process does (a worker serves only health and metrics).
-    pub role: super::Role,
+    pub role: crate::service::Role,
 }
 
 impl ApiState {
@@ -68,7 +68,7 @@ pub struct JobOut {
     job: Job,
     /// How its shards stand (studies: the shards many workers share).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub shards: Option<super::queue::ShardCounts>,
+    pub shards: Option<crate::service::jobs::queue::ShardCounts>,
     /// What the computation noted (deck-response jobs, once succeeded: modes used,
     /// their effective mass, warnings).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -153,7 +153,7 @@ pub(crate) fn job_out(job: Job) -> JobOut {
 
 /// Queues a job: honours `Idempotency-Key` (a retry gets the first job, 200) and the
 /// queue depth (503); the job is in the database before the 202 is sent.
-pub(super) async fn enqueue(
+pub(crate) async fn enqueue(
     state: &ApiState,
     headers: &HeaderMap,
     new: NewJob<'_>,
@@ -214,7 +214,7 @@ pub fn query_error(e: axum::extract::rejection::QueryRejection) -> ApiError {
 
 /// The stored inputs a request names must be the tenant's (others' look absent); `at`
 /// names the field in the request (`field`, `fields[2]`).
-pub(super) async fn check_inputs(
+pub(crate) async fn check_inputs(
     state: &ApiState,
     field: &super::request::FieldRef,
     at: &str,
@@ -245,7 +245,7 @@ pub(super) async fn check_inputs(
     Ok(())
 }
 
-pub(super) async fn find(state: &ApiState, id: &str, tenant: &str) -> Result<Job, ApiError> {
+pub(crate) async fn find(state: &ApiState, id: &str, tenant: &str) -> Result<Job, ApiError> {
     state
         .shared
         .store
@@ -255,7 +255,7 @@ pub(super) async fn find(state: &ApiState, id: &str, tenant: &str) -> Result<Job
 }
 
 /// The tenant's job `id` of `kind`; a job of another kind answers 404 naming where it is.
-pub(super) async fn find_kind(
+pub(crate) async fn find_kind(
     state: &ApiState,
     id: &str,
     tenant: &str,
@@ -284,7 +284,7 @@ pub(super) async fn find_kind(
 }
 
 /// Asks a job (simulation, study, deck response) to stop (409 once it has ended).
-pub(super) async fn cancel_job(state: &ApiState, job: Job) -> Result<Response, ApiError> {
+pub(crate) async fn cancel_job(state: &ApiState, job: Job) -> Result<Response, ApiError> {
     let (id, what) = (job.id.as_str(), job.kind.as_str());
     if matches!(job.state, JobState::Succeeded | JobState::Failed) {
         return Err(ApiError::Conflict(format!(

@@ -4,9 +4,9 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
-use crate::service::queue::Claim;
-use crate::service::request::SimulationRequest;
-use crate::service::worker::{FieldError, Outcome, Shared};
+use crate::service::http::request::SimulationRequest;
+use crate::service::jobs::queue::Claim;
+use crate::service::jobs::worker::{FieldError, Outcome, Shared};
 use crate::sim::{ExcitationField, HistoryRequest, Simulation, SolverOptions, TimeHistory};
 
 /// Steps between two looks at the stop flag: a few milliseconds of work.

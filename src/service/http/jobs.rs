@@ -13,7 +13,7 @@ use super::auth::Tenant;
 use super::error::ApiError;
 use super::paging::{next_after, PageQuery};
 use super::state::{find_kind, job_out, query_error, ApiState, JobOut};
-use super::store::{job_from_row, Job, JobState, Store};
+use crate::service::store::{job_from_row, Job, JobState, Store};
 
 /// The filters of a job listing.
 #[derive(Debug, Deserialize, utoipa::IntoParams)]
@@ -86,7 +86,7 @@ pub struct JobPage {
 
 /// A creation-time bound, in the stored form (so that it compares as text).
 fn time_bound(name: &str, text: Option<&str>) -> Result<Option<String>, ApiError> {
-    text.map(|t| super::store::parse_rfc3339(name, t))
+    text.map(|t| crate::service::store::parse_rfc3339(name, t))
         .transpose()
         .map_err(ApiError::BadRequest)
 }

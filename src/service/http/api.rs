@@ -136,7 +136,7 @@ pub fn routes() -> OpenApiRouter<ApiState> {
 /// (`/openapi.json`, `/docs`) and the request layers.
 pub fn router(state: ApiState) -> Router {
     let (operations, _) = operations_routes().split_for_parts();
-    let app = if state.role == super::Role::Worker {
+    let app = if state.role == crate::service::Role::Worker {
         operations
     } else {
         let (json, _) = json_routes().split_for_parts();

@@ -13,7 +13,7 @@ use super::auth::Tenant;
 use super::error::ApiError;
 use super::request::{SimulationRequest, VehicleSpec};
 use super::state::ApiState;
-use super::store::{now_rfc3339, Store};
+use crate::service::store::{now_rfc3339, Store};
 use crate::sim::{Preset, VehicleParams};
 
 /// A vehicle as listed: a preset (id = its name) or a stored custom vehicle.

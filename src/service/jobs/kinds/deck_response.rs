@@ -7,10 +7,10 @@ use std::sync::Arc;
 use serde_json::json;
 
 use crate::modal::{deck_response, ModalOptions};
-use crate::service::bridge_models::{stored_response, ResponseJob};
-use crate::service::queue::Claim;
+use crate::service::http::bridge_models::{stored_response, ResponseJob};
+use crate::service::jobs::queue::Claim;
+use crate::service::jobs::worker::Outcome;
 use crate::service::store::InputTable;
-use crate::service::worker::Outcome;
 use crate::service::Shared;
 
 /// Runs a deck-response job: computes the response and stores it under the job's id

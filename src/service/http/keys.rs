@@ -68,10 +68,10 @@ pub fn new_key(
         return Err("tenant: give 1 to 200 characters".into());
     }
     let expires_at = expires_at
-        .map(|t| super::store::parse_rfc3339("expires_at", t))
+        .map(|t| crate::service::store::parse_rfc3339("expires_at", t))
         .transpose()?;
     if let Some(t) = &expires_at {
-        if *t <= super::store::now_rfc3339() {
+        if *t <= crate::service::store::now_rfc3339() {
             return Err(format!("expires_at = {t}: a time in the future"));
         }
     }

@@ -9,10 +9,10 @@ use std::time::{Duration, Instant};
 
 use tokio::sync::{watch, Notify};
 
-use super::inputs::FieldCache;
 use super::queue::Claim;
-use super::request::{FieldRef, NamedField};
-use super::store::Store;
+use crate::service::http::request::{FieldRef, NamedField};
+use crate::service::store::inputs::FieldCache;
+use crate::service::store::Store;
 use crate::sim::ExcitationField;
 
 /// How a shard ended, for the queue.
@@ -44,7 +44,7 @@ pub struct Shared {
     /// Job ids whose state or progress changed, for the event streams.
     pub changes: tokio::sync::broadcast::Sender<String>,
     /// Counters and durations for `/metrics`.
-    pub metrics: super::metrics::Metrics,
+    pub metrics: crate::service::metrics::Metrics,
     /// The threads the runs execute on.
     pub solver: super::solver_pool::SolverPool,
     /// Who this process is to the queue, and its lease terms.
@@ -168,8 +168,8 @@ impl Shared {
         let (ground_motion, bridge_response) = match field {
             FieldRef::Named(NamedField::Example) => return Ok(self.example.clone()),
             FieldRef::Named(NamedField::Viaduct) => (
-                super::embedded::GROUND_MOTION_ID,
-                Some(super::embedded::BRIDGE_RESPONSE_ID),
+                crate::service::store::embedded::GROUND_MOTION_ID,
+                Some(crate::service::store::embedded::BRIDGE_RESPONSE_ID),
             ),
             FieldRef::Stored {
                 ground_motion,

@@ -17,10 +17,10 @@ use sqlx::Row;
 use super::auth::Tenant;
 use super::error::ApiError;
 use super::state::{json_error, ApiState};
-use super::store::{now_rfc3339, InputTable, JobState, NewJob, Store};
 use super::uploads::{off_thread, require_owned, uploads};
 use crate::input::assemble::absolute_deck;
 use crate::modal::{Integrator, ModalModel, ModalOptions};
+use crate::service::store::{now_rfc3339, InputTable, JobState, NewJob, Store};
 
 /// A stored modal bridge model.
 #[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
@@ -101,7 +101,7 @@ impl Store {
     }
 
     /// As `put_bridge_model`, under a given id.
-    pub(super) async fn insert_bridge_model(
+    pub(crate) async fn insert_bridge_model(
         &self,
         id: String,
         tenant: &str,
@@ -201,7 +201,7 @@ impl Store {
         Ok(Some(Vec::new()))
     }
 
-    pub(super) async fn bridge_model(
+    pub(crate) async fn bridge_model(
         &self,
         tenant: &str,
         id: &str,
@@ -592,10 +592,10 @@ pub async fn compute_response(
 
 /// A deck-response job as stored: whose, which model, what was asked.
 #[derive(Debug, Serialize, Deserialize)]
-pub(super) struct ResponseJob {
-    pub(super) tenant: String,
-    pub(super) bridge_model: String,
-    pub(super) request: ResponseRequest,
+pub(crate) struct ResponseJob {
+    pub(crate) tenant: String,
+    pub(crate) bridge_model: String,
+    pub(crate) request: ResponseRequest,
 }
 
 /// `GET /v1/response-jobs/{id}`: a deck-response job, with the response once computed.
@@ -645,7 +645,7 @@ async fn response_job(
     state: &ApiState,
     id: &str,
     tenant: &str,
-) -> Result<super::store::Job, ApiError> {
+) -> Result<crate::service::store::Job, ApiError> {
     state
         .shared
         .store
@@ -682,7 +682,7 @@ fn model_from_json(
 
 /// A computed deck response as the store keeps an uploaded one, with its source: the
 /// model, nodes, notes (the modal computation's first) and options.
-pub(super) fn stored_response(
+pub(crate) fn stored_response(
     recording: &crate::input::bridge::DeckRecording,
     ground: &crate::sim::GroundMotion,
     bridge_model_id: &str,

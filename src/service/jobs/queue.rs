@@ -22,7 +22,7 @@ use serde::Serialize;
 use sqlx::any::AnyRow;
 use sqlx::Row;
 
-use super::store::{job_from_row, now_rfc3339, Backend, Job, Store};
+use crate::service::store::{job_from_row, now_rfc3339, Backend, Job, Store};
 
 /// Channels of PostgreSQL notifications (payload: a job id, or empty for new work).
 pub mod channel {

@@ -8,7 +8,7 @@ use serde::Serialize;
 use sqlx::Row;
 
 use super::arrays::{decode, encode};
-use super::store::{now_rfc3339, Store};
+use super::{now_rfc3339, Store};
 use crate::input::assemble::AbsoluteDeck;
 use crate::sim::{DeckResponse, ExcitationField, GroundMotion};
 
@@ -68,7 +68,7 @@ impl Store {
     }
 
     /// As [`Store::put_ground_motion`], under a given id.
-    pub(super) async fn insert_ground_motion(
+    pub(crate) async fn insert_ground_motion(
         &self,
         id: String,
         tenant: &str,
@@ -115,7 +115,7 @@ impl Store {
         after: Option<&str>,
         limit: i64,
     ) -> Result<Vec<GroundMotionInfo>, sqlx::Error> {
-        let rows = sqlx::query(&super::paging::page_sql(
+        let rows = sqlx::query(&crate::service::http::paging::page_sql(
             "ground_motions",
             "id, name, created_at, dt_s, samples",
         ))
@@ -211,7 +211,7 @@ impl Store {
     }
 
     /// As [`Store::put_bridge_response`], under a given id.
-    pub(super) async fn insert_bridge_response(
+    pub(crate) async fn insert_bridge_response(
         &self,
         id: String,
         tenant: &str,
@@ -264,7 +264,7 @@ impl Store {
         after: Option<&str>,
         limit: i64,
     ) -> Result<Vec<BridgeResponseInfo>, sqlx::Error> {
-        let rows = sqlx::query(&super::paging::page_sql(
+        let rows = sqlx::query(&crate::service::http::paging::page_sql(
             "bridge_responses",
             "id, name, created_at, ground_motion_id, bridge_id, dt_s, steps, nodes, has_torsion",
         ))

@@ -6,6 +6,10 @@
 //! Every state change is one statement guarded by the state it expects, so a late
 //! writer (a worker whose job was cancelled or re-queued meanwhile) changes nothing.
 
+pub mod arrays;
+pub mod embedded;
+pub mod inputs;
+
 use std::path::PathBuf;
 
 use serde::Serialize;
@@ -362,9 +366,10 @@ impl Store {
                 .execute(&mut *tx)
                 .await?;
             }
-            for (index, runs) in super::queue::shard_ranges(runs_total, runs_per_shard)
-                .into_iter()
-                .enumerate()
+            for (index, runs) in
+                crate::service::jobs::queue::shard_ranges(runs_total, runs_per_shard)
+                    .into_iter()
+                    .enumerate()
             {
                 sqlx::query(
                     "INSERT INTO shards (job_id, shard_index, first_run, end_run, state) VALUES ($1, $2, $3, $4, 'queued')",
@@ -376,7 +381,7 @@ impl Store {
                 .execute(&mut *tx)
                 .await?;
             }
-            self.notify(&mut *tx, super::queue::channel::WORK, "")
+            self.notify(&mut *tx, crate::service::jobs::queue::channel::WORK, "")
                 .await?;
         }
         tx.commit().await?;
@@ -477,7 +482,7 @@ impl Store {
             .bind(run_index as i64)
             .bind(serde_json::to_string(&names).unwrap_or_default())
             .bind(h.t_s.len() as i64)
-            .bind(super::arrays::encode(&series))
+            .bind(self::arrays::encode(&series))
             .execute(&mut *tx)
             .await?;
         }
@@ -486,8 +491,12 @@ impl Store {
             .bind(inserted as i64)
             .execute(&mut *tx)
             .await?;
-        self.notify(&mut *tx, super::queue::channel::CHANGE, job_id)
-            .await?;
+        self.notify(
+            &mut *tx,
+            crate::service::jobs::queue::channel::CHANGE,
+            job_id,
+        )
+        .await?;
         tx.commit().await
     }
 
@@ -542,8 +551,12 @@ impl Store {
             .bind(inserted as i64)
             .execute(&mut *tx)
             .await?;
-        self.notify(&mut *tx, super::queue::channel::CHANGE, job_id)
-            .await?;
+        self.notify(
+            &mut *tx,
+            crate::service::jobs::queue::channel::CHANGE,
+            job_id,
+        )
+        .await?;
         tx.commit().await
     }
 
@@ -581,7 +594,7 @@ impl Store {
             .map_err(|e| sqlx::Error::Decode(e.into()))?;
         let samples: i64 = row.get("samples");
         let data: Vec<u8> = row.get("data");
-        let columns = super::arrays::decode(&data, names.len() + 1, samples as usize)
+        let columns = self::arrays::decode(&data, names.len() + 1, samples as usize)
             .map_err(|e| sqlx::Error::Decode(e.into()))?;
         Ok(Some((names, columns)))
     }

@@ -17,8 +17,8 @@ use super::auth::Tenant;
 use super::error::ApiError;
 use super::request::FieldRef;
 use super::state::{check_inputs, enqueue, find, job_out, json_error, ApiState, JobOut};
-use super::store::{Job, JobState, NewJob};
-use super::worker::{FieldError, Shared};
+use crate::service::jobs::worker::{FieldError, Shared};
+use crate::service::store::{Job, JobState, NewJob};
 use crate::sim::{ExcitationField, RiskSummary, SolverOptions};
 use crate::study::{self, Axis, RunMeasures, StudyRun, StudySpec, VehicleSpec};
 
@@ -66,7 +66,7 @@ fn ten() -> usize {
 
 impl StudyHistory {
     /// The solver's request, checked against the study's `runs` runs.
-    pub(super) fn request(&self, runs: usize) -> Result<crate::sim::HistoryRequest, String> {
+    pub(crate) fn request(&self, runs: usize) -> Result<crate::sim::HistoryRequest, String> {
         if self.runs.len() > 100 {
             return Err(format!(
                 "history.runs: {} runs; at most 100 keep time histories",
@@ -126,7 +126,7 @@ impl<'de> Deserialize<'de> for StudyRequest {
 }
 
 /// The fields of a study, from the cache or the store.
-pub(super) async fn fields(
+pub(crate) async fn fields(
     shared: &Shared,
     refs: &[FieldRef],
 ) -> Result<Vec<Arc<ExcitationField>>, String> {
@@ -141,7 +141,7 @@ pub(super) async fn fields(
 }
 
 /// The runs of a stored or submitted study.
-pub(super) fn expand(
+pub(crate) fn expand(
     request: &StudyRequest,
     fields: &[Arc<ExcitationField>],
 ) -> Result<Vec<StudyRun>, String> {
@@ -620,7 +620,7 @@ pub async fn study_ranking(
 
 /// A field's name for titles and legends: the ground motion's name, on the bridge
 /// response's.
-pub(super) async fn field_name(state: &ApiState, field: &FieldRef) -> Result<String, ApiError> {
+pub(crate) async fn field_name(state: &ApiState, field: &FieldRef) -> Result<String, ApiError> {
     Ok(match field.inputs() {
         None => "bundled example".to_owned(),
         Some((gm, br)) => {
@@ -655,7 +655,7 @@ async fn field_names(state: &ApiState, request: &StudyRequest) -> Result<Vec<Str
 }
 
 /// The title of a run's time-history plot: vehicle, speed, origin, earthquake and bridge.
-pub(super) async fn run_title(
+pub(crate) async fn run_title(
     state: &ApiState,
     job: &Job,
     index: i64,

@@ -6,10 +6,10 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use crate::service::queue::Claim;
+use crate::service::http::studies::{expand, fields, StudyRequest};
+use crate::service::jobs::queue::Claim;
+use crate::service::jobs::worker::{Outcome, Shared};
 use crate::service::store::Job;
-use crate::service::studies::{expand, fields, StudyRequest};
-use crate::service::worker::{Outcome, Shared};
 use crate::sim::ExcitationField;
 use crate::study::{self, StudyRun};
 

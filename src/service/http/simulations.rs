@@ -13,9 +13,9 @@ use super::request::SimulationRequest;
 use super::state::{
     cancel_job, check_inputs, enqueue, find, find_kind, job_out, json_error, ApiState, JobOut,
 };
-use super::store::{JobState, NewJob};
 use super::vehicles;
-use super::worker::FieldError;
+use crate::service::jobs::worker::FieldError;
+use crate::service::store::{JobState, NewJob};
 use crate::sim::RiskSummary;
 
 /// One run of a simulation: what was run (the submission's coordinates, resolved), its

@@ -10,8 +10,8 @@ use serde::Serialize;
 use super::auth::Tenant;
 use super::error::ApiError;
 use super::state::{collection_of, find, find_kind, job_out, ApiState};
-use super::store::{Job, JobState};
 use super::studies;
+use crate::service::store::{Job, JobState};
 
 /// The event stream's description, the same for every kind of job.
 const EVENTS_200: &str = "Server-Sent Events: `state` and `progress` events, each a JobOut as JSON, from the job's state now to its end";
@@ -74,7 +74,7 @@ pub async fn response_job_events(
 }
 
 /// 308 Permanent Redirect to `location` (the method and body are kept).
-pub(super) fn moved(location: &str) -> Response {
+pub(crate) fn moved(location: &str) -> Response {
     (
         StatusCode::PERMANENT_REDIRECT,
         [(header::LOCATION, location.to_owned())],

@@ -35,7 +35,7 @@ pub async fn readyz(State(state): State<ApiState>) -> Response {
         .live_workers(state.shared.identity.lease_ms)
         .await
         .map_or(0, |(n, _)| n);
-    let ready = database && (state.role == super::Role::Api || workers > 0);
+    let ready = database && (state.role == crate::service::Role::Api || workers > 0);
     let status = if ready {
         StatusCode::OK
     } else {

@@ -10,7 +10,7 @@ use sha2::{Digest, Sha256};
 
 use super::error::ApiError;
 use super::state::ApiState;
-use super::store::{now_rfc3339, Store};
+use crate::service::store::{now_rfc3339, Store};
 
 /// The tenant of the request's API key.
 #[derive(Debug, Clone, PartialEq, Eq)]

@@ -13,28 +13,28 @@ use serde_json::json;
 
 use super::auth::Tenant;
 use super::error::ApiError;
-use super::inputs::{BridgeResponseInfo, GroundMotionInfo};
 use super::state::ApiState;
-use super::store::InputTable;
 use crate::input::assemble::absolute_deck;
 use crate::input::axes::AxisMap;
 use crate::input::bridge::files::{read_deck_files, DeckFileOptions, DeckFormat, NamedText};
 use crate::input::describe::measure;
 use crate::input::motion::read_record;
 use crate::input::{AccelUnits, Component, MotionFormat, ReadOptions, Record, RecordMetadata};
+use crate::service::store::inputs::{BridgeResponseInfo, GroundMotionInfo};
+use crate::service::store::InputTable;
 
 /// One uploaded file: its name and bytes.
-pub(super) struct Upload {
+pub(crate) struct Upload {
     /// Multipart field name (`file`, `nodes`, `X` ...), or `file` for a raw body.
-    pub(super) field: String,
+    pub(crate) field: String,
     /// The file name the client gave (or the field's name).
-    pub(super) name: String,
-    pub(super) bytes: Bytes,
+    pub(crate) name: String,
+    pub(crate) bytes: Bytes,
 }
 
 /// The files of a request: the parts of a multipart body, or the raw body as one file
 /// called `default_name`.
-pub(super) async fn uploads(request: Request, default_name: &str) -> Result<Vec<Upload>, ApiError> {
+pub(crate) async fn uploads(request: Request, default_name: &str) -> Result<Vec<Upload>, ApiError> {
     let is_multipart = request
         .headers()
         .get(header::CONTENT_TYPE)
@@ -77,7 +77,7 @@ pub(super) async fn uploads(request: Request, default_name: &str) -> Result<Vec<
 }
 
 /// Runs parsing and measuring on a blocking thread; its error is the client's (400).
-pub(super) async fn off_thread<T: Send + 'static>(
+pub(crate) async fn off_thread<T: Send + 'static>(
     work: impl FnOnce() -> Result<T, String> + Send + 'static,
 ) -> Result<T, ApiError> {
     tokio::task::spawn_blocking(work)
@@ -87,7 +87,7 @@ pub(super) async fn off_thread<T: Send + 'static>(
 }
 
 /// Another tenant's inputs answer as if they did not exist: 404 unless `tenant` owns `id`.
-pub(super) async fn require_owned(
+pub(crate) async fn require_owned(
     state: &ApiState,
     table: InputTable,
     id: &str,
@@ -306,7 +306,7 @@ pub struct DeckAxesMeasures {
 }
 
 /// The measures of a motion on the deck axes: what vehicles feel off the deck.
-pub(super) fn deck_axes_measures(motion: &crate::sim::GroundMotion) -> DeckAxesMeasures {
+pub(crate) fn deck_axes_measures(motion: &crate::sim::GroundMotion) -> DeckAxesMeasures {
     let axes_record = Record {
         metadata: RecordMetadata::default(),
         components: ["X", "Y", "Z"]
@@ -683,7 +683,7 @@ pub struct BridgeResponseOut {
 
 impl BridgeResponseOut {
     /// The answer from a listing and the stored source (`nodes`, `notes`).
-    pub(super) fn new(info: BridgeResponseInfo, source: &serde_json::Value) -> Self {
+    pub(crate) fn new(info: BridgeResponseInfo, source: &serde_json::Value) -> Self {
         BridgeResponseOut {
             bridge_response: info,
             nodes: serde_json::from_value(source["nodes"].clone()).unwrap_or_default(),

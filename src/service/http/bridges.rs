@@ -12,9 +12,9 @@ use sqlx::Row;
 use super::auth::Tenant;
 use super::error::ApiError;
 use super::state::ApiState;
-use super::store::{now_rfc3339, Store};
 use crate::input::bridge::nodes::read_node_table;
 use crate::input::bridge::DeckNode;
+use crate::service::store::{now_rfc3339, Store};
 
 /// A stored bridge.
 #[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
@@ -73,7 +73,7 @@ impl Store {
     }
 
     /// As [`Store::put_bridge`], under a given id.
-    pub(super) async fn insert_bridge(
+    pub(crate) async fn insert_bridge(
         &self,
         id: String,
         tenant: &str,
