@@ -285,9 +285,16 @@ fn schemathesis_finds_no_server_error_and_no_violation(backend: Backend) {
         String::from_utf8_lossy(&out.stdout),
         String::from_utf8_lossy(&out.stderr)
     );
+    let errors: Vec<String> = db
+        .server_log()
+        .lines()
+        .filter(|l| l.contains("ERROR"))
+        .map(str::to_owned)
+        .collect();
     assert!(
         out.status.success(),
-        "schemathesis found failures:\n{text}\nserver log (tail):\n{}",
+        "schemathesis found failures:\n{text}\nserver errors:\n{}\nserver log (tail):\n{}",
+        errors.join("\n"),
         tail(&db.server_log(), 4000)
     );
     let log = db.server_log();

@@ -167,13 +167,17 @@ impl Store {
         id: &str,
     ) -> Result<Option<Vec<String>>, sqlx::Error> {
         let mut tx = self.pool().begin().await?;
-        let exists: Option<String> =
-            sqlx::query_scalar("SELECT id FROM bridge_models WHERE tenant = $1 AND id = $2")
+        // The first statement writes (a no-op update that also says whether the row is
+        // there), so that SQLite takes the write lock at once: a transaction that read
+        // first could not upgrade to a write after another writer (SQLITE_BUSY).
+        let exists =
+            sqlx::query("UPDATE bridge_models SET name = name WHERE tenant = $1 AND id = $2")
                 .bind(tenant)
                 .bind(id)
-                .fetch_optional(&mut *tx)
-                .await?;
-        if exists.is_none() {
+                .execute(&mut *tx)
+                .await?
+                .rows_affected();
+        if exists == 0 {
             return Ok(None);
         }
         let pending: Vec<(String, String)> = sqlx::query_as(

@@ -154,13 +154,16 @@ impl Store {
         id: &str,
     ) -> Result<Option<Vec<String>>, sqlx::Error> {
         let mut tx = self.pool().begin().await?;
-        let exists: Option<String> =
-            sqlx::query_scalar("SELECT id FROM bridges WHERE tenant = $1 AND id = $2")
-                .bind(tenant)
-                .bind(id)
-                .fetch_optional(&mut *tx)
-                .await?;
-        if exists.is_none() {
+        // The first statement writes (a no-op update that also says whether the row is
+        // there), so that SQLite takes the write lock at once: a transaction that read
+        // first could not upgrade to a write after another writer (SQLITE_BUSY).
+        let exists = sqlx::query("UPDATE bridges SET name = name WHERE tenant = $1 AND id = $2")
+            .bind(tenant)
+            .bind(id)
+            .execute(&mut *tx)
+            .await?
+            .rows_affected();
+        if exists == 0 {
             return Ok(None);
         }
         let users: Vec<String> = sqlx::query_scalar(

@@ -129,14 +129,18 @@ impl Store {
     /// it go with it); `false` when it is not there.
     pub async fn delete_job(&self, id: &str) -> Result<bool, sqlx::Error> {
         let mut tx = self.pool().begin().await?;
+        // The first statement writes (a no-op update that also says whether the row is
+        // there), so that SQLite takes the write lock at once: a transaction that read
+        // first could not upgrade to a write after another writer (SQLITE_BUSY).
         // Only an ended job: one a worker still holds keeps every row.
-        let ended: Option<String> = sqlx::query_scalar(
-            "SELECT id FROM jobs WHERE id = $1 AND state IN ('succeeded', 'failed', 'cancelled')",
+        let ended = sqlx::query(
+            "UPDATE jobs SET error = error WHERE id = $1 AND state IN ('succeeded', 'failed', 'cancelled')",
         )
         .bind(id)
-        .fetch_optional(&mut *tx)
-        .await?;
-        if ended.is_none() {
+        .execute(&mut *tx)
+        .await?
+        .rows_affected();
+        if ended == 0 {
             return Ok(false);
         }
         for table in ["run_results", "run_histories", "shards", "job_inputs"] {

@@ -164,12 +164,15 @@ impl Store {
     /// there was none, `Ok(Some(false))` when it is in use.
     pub async fn delete_ground_motion(&self, id: &str) -> Result<Option<bool>, sqlx::Error> {
         let mut tx = self.pool().begin().await?;
-        let exists: Option<String> =
-            sqlx::query_scalar("SELECT id FROM ground_motions WHERE id = $1")
-                .bind(id)
-                .fetch_optional(&mut *tx)
-                .await?;
-        if exists.is_none() {
+        // The first statement writes (a no-op update that also says whether the row is
+        // there), so that SQLite takes the write lock at once: a transaction that read
+        // first could not upgrade to a write after another writer (SQLITE_BUSY).
+        let exists = sqlx::query("UPDATE ground_motions SET name = name WHERE id = $1")
+            .bind(id)
+            .execute(&mut *tx)
+            .await?
+            .rows_affected();
+        if exists == 0 {
             return Ok(None);
         }
         let users: i64 = sqlx::query_scalar(
@@ -284,12 +287,15 @@ impl Store {
         id: &str,
     ) -> Result<Option<Vec<String>>, sqlx::Error> {
         let mut tx = self.pool().begin().await?;
-        let exists: Option<String> =
-            sqlx::query_scalar("SELECT id FROM bridge_responses WHERE id = $1")
-                .bind(id)
-                .fetch_optional(&mut *tx)
-                .await?;
-        if exists.is_none() {
+        // The first statement writes (a no-op update that also says whether the row is
+        // there), so that SQLite takes the write lock at once: a transaction that read
+        // first could not upgrade to a write after another writer (SQLITE_BUSY).
+        let exists = sqlx::query("UPDATE bridge_responses SET name = name WHERE id = $1")
+            .bind(id)
+            .execute(&mut *tx)
+            .await?
+            .rows_affected();
+        if exists == 0 {
             return Ok(None);
         }
         let users: Vec<String> = sqlx::query_scalar(
