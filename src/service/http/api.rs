@@ -273,7 +273,10 @@ async fn read_small_bodies(
         Ok(bytes) => bytes,
         Err(e) => return ApiError::BadRequest(format!("request body: {e}")).into_response(),
     };
-    if json {
+    // JSON writes NUL only as the escape `\u0000` (or, invalidly, as a raw byte): the
+    // body is parsed here, to name where, only when it holds one.
+    let may_hold_nul = bytes.contains(&0) || bytes.windows(6).any(|w| w == b"\\u0000");
+    if json && may_hold_nul {
         if let Ok(value) = serde_json::from_slice::<serde_json::Value>(&bytes) {
             if let Some(at) = nul_in_json(&value, String::new()) {
                 return ApiError::BadRequest(format!(

@@ -376,9 +376,9 @@ fn run_out(i: i64, run: &StudyRun, summary: RiskSummary, lane_width_m: f64) -> S
 #[utoipa::path(get, path = "/v1/studies/{id}/runs", tag = "studies",
     params(("id" = String, Path, description = "The study's id"), RunsQuery),
     responses(
-        (status = 200, description = "A page of finished runs in index order: each run's coordinates (field, vehicle, speed, origin, lane, travel, PGA), its measures and its risk summary; `next_after` is the next page's cursor (null on the last page so far). With `Accept: application/x-ndjson`, one StudyRunOut per line", content(
+        (status = 200, description = "A page of finished runs in index order: each run's coordinates (field, vehicle, speed, origin, lane, travel, PGA), its measures and its risk summary; `next_after` is the next page's cursor (null on the last page so far). With `Accept: application/x-ndjson`, one StudyRunOut per line (the schema of each line)", content(
             (StudyRunsPage = "application/json"),
-            (String = "application/x-ndjson"))),
+            (StudyRunOut = "application/x-ndjson"))),
         (status = 400, description = "`limit` or `after` out of range", body = super::openapi::Problem, content_type = "application/problem+json"),
         (status = 404, description = "No such study", body = super::openapi::Problem, content_type = "application/problem+json"),
     ))]
