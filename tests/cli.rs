@@ -322,7 +322,9 @@ fn a_study_file_runs_on_files_and_matches_simulate() {
                     "bridge": ["nodes.csv", "deck.csv"]}],
         "sweeps": [{"vehicles": ["car", "bus"], "speeds_m_s": {"from": 0.0, "to": 10.0, "step": 5.0},
                     "origins": {"nodes": [1, 3]}}],
-        "lane_width_m": 3.5
+        "lane_width_m": 3.5,
+        // The whole runs, as `simulate` gives them (a study's default is the window's).
+        "measures": "whole_run"
     });
     let file = dir.path().join("study.json");
     std::fs::write(&file, study.to_string()).unwrap();

@@ -144,7 +144,7 @@ fn assert_every_run_once(c: &Client, api: &Server, db: &Db, id: &str, shards: i6
     runs
 }
 
-/// A run's stored result is the library's, bit for bit, whoever computed it.
+/// A run's stored result is the library's, whoever computed it.
 fn assert_run_matches_library(run: &Value) {
     let preset = match run["vehicle"].as_str().unwrap() {
         "car" => Preset::Car,
@@ -159,13 +159,12 @@ fn assert_run_matches_library(run: &Value) {
     let direct = simulate(&example_field(), &scenario, &SolverOptions::default(), None)
         .unwrap()
         .summary;
-    assert_eq!(
-        run["summary"]["max_lateral_displacement_window"]["value"]
-            .as_f64()
-            .unwrap(),
-        direct.max_lateral_displacement_window.value,
-        "{run}"
-    );
+    let stored = run["summary"]["max_lateral_displacement_window"]["value"]
+        .as_f64()
+        .unwrap();
+    let want = direct.max_lateral_displacement_window.value;
+    // The batch solver agrees with the scalar one to 1e-12 (tests/batch.rs).
+    assert!((stored - want).abs() <= 1e-12 * want.abs(), "{run}: {want}");
 }
 
 #[test]

@@ -295,11 +295,14 @@ fn jobs_survive_a_crash_of_the_server(backend: Backend) {
         let direct = simulate(&field, &scenario, &SolverOptions::default(), None)
             .unwrap()
             .summary;
-        assert_eq!(
-            runs[7]["summary"]["max_lateral_displacement_window"]["value"]
-                .as_f64()
-                .unwrap(),
-            direct.max_lateral_displacement_window.value
+        let stored = runs[7]["summary"]["max_lateral_displacement_window"]["value"]
+            .as_f64()
+            .unwrap();
+        let want = direct.max_lateral_displacement_window.value;
+        // The batch solver agrees with the scalar one to 1e-12 (tests/batch.rs).
+        assert!(
+            (stored - want).abs() <= 1e-12 * want.abs(),
+            "{stored} {want}"
         );
     }
     let first: Value = get_json(&c, &s, format!("/v1/simulations/{}", ids[0]));
@@ -2220,14 +2223,14 @@ fn the_papers_fig6_study_runs_in_one_call_and_adds_up(backend: Backend) {
         (Preset::Bus, Origin::ChainageM(0.0), 14.0),
         (Preset::Truck, Origin::DeckNode(23), 20.0),
     ] {
-        let direct = simulate(
-            &field,
-            &Scenario::new(VehicleParams::preset(vehicle), origin, speed),
-            &SolverOptions::default(),
-            None,
-        )
-        .unwrap()
-        .summary;
+        // A study's runs end with their window (`measures` `window`, the default).
+        let scenario = Scenario {
+            measures: quakedrive::sim::Measures::Window,
+            ..Scenario::new(VehicleParams::preset(vehicle), origin, speed)
+        };
+        let direct = simulate(&field, &scenario, &SolverOptions::default(), None)
+            .unwrap()
+            .summary;
         let chainage = match origin {
             Origin::DeckNode(n) => quakedrive::example::example_chainages_m()[n - 1],
             Origin::ChainageM(x) => x,
@@ -2240,7 +2243,7 @@ fn the_papers_fig6_study_runs_in_one_call_and_adds_up(backend: Backend) {
                     && r["origin_chainage_m"] == chainage
             })
             .unwrap();
-        assert_eq!(run["summary"], serde_json::to_value(&direct).unwrap());
+        common::assert_json_close(&run["summary"], &serde_json::to_value(&direct).unwrap());
     }
     // Fig. 6: per vehicle one curve against speed (16 points) and one against the origin
     // (the entry is both node 1 and the speed sweep's start: 91 points).

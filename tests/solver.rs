@@ -631,3 +631,65 @@ fn a_braking_driver_stops_where_kinematics_says_and_stays() {
         "{e}"
     );
 }
+
+/// `measures: window` ends a run at the last step of its window; the window's measures are
+/// those of the whole run, bit for bit (the same steps up to there), and the summary says
+/// where and why the run ended.
+#[test]
+fn a_run_asked_only_for_its_window_ends_with_it_and_loses_nothing_of_it() {
+    use quakedrive::sim::{Measures, RunEnd};
+    let field = example_field();
+    let options = SolverOptions::default();
+    for preset in Preset::ALL {
+        for speed in [0.0, 20.0] {
+            let whole = Scenario::new(
+                VehicleParams::preset(preset),
+                Origin::ChainageM(10.0),
+                speed,
+            );
+            let window = Scenario {
+                measures: Measures::Window,
+                ..whole.clone()
+            };
+            let w = simulate(&field, &whole, &options, None).unwrap().summary;
+            let s = simulate(&field, &window, &options, None).unwrap().summary;
+            assert_eq!(w.end, RunEnd::EndOfRun);
+            assert_eq!(s.end, RunEnd::WindowOver, "{preset:?} {speed}");
+            let dt = options.dt_s / if speed == 0.0 { 4.0 } else { 1.0 };
+            assert!(
+                s.ended_at_s <= s.window_end_s && s.ended_at_s > s.window_end_s - dt,
+                "ended at {} for a window ending at {}",
+                s.ended_at_s,
+                s.window_end_s
+            );
+            assert!(s.steps < w.steps);
+            assert_eq!(
+                s.max_lateral_displacement_window,
+                w.max_lateral_displacement_window
+            );
+            assert_eq!(s.on_deck_in_window, w.on_deck_in_window);
+            assert!((w.ended_at_s - field.duration_s()).abs() < dt);
+        }
+    }
+    // A window over before the run starts: nothing to step. One beyond its end: the whole run.
+    let mut early = Scenario::new(
+        VehicleParams::preset(Preset::Car),
+        Origin::ChainageM(0.0),
+        20.0,
+    );
+    early.measures = Measures::Window;
+    early.window = SummaryWindow::Explicit {
+        start_s: 0.0,
+        end_s: 1.0,
+    };
+    early.start_time_s = 2.0;
+    let s = simulate(&field, &early, &options, None).unwrap().summary;
+    assert_eq!((s.steps, s.end, s.ended_at_s), (0, RunEnd::WindowOver, 2.0));
+    early.window = SummaryWindow::Explicit {
+        start_s: 0.0,
+        end_s: 1e300,
+    };
+    let s = simulate(&field, &early, &options, None).unwrap().summary;
+    assert_eq!(s.end, RunEnd::EndOfRun);
+    assert!((s.ended_at_s - 2.0 - (field.duration_s() - 2.0)).abs() < options.dt_s);
+}

@@ -1,6 +1,8 @@
 //! Studies: their expansion, their parallel runs against the same runs done one by one,
 //! PGA scaling against a scaled field, aggregates, fragility and cancellation.
 
+mod common;
+
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Mutex;
 
@@ -8,8 +10,8 @@ use quakedrive::example::{
     example_chainages_m, example_deck_response, example_field, example_ground_motion,
 };
 use quakedrive::sim::{
-    simulate, DeckResponse, ExcitationField, GroundMotion, Origin, Preset, RiskSummary, Scenario,
-    SolverOptions, VehicleParams,
+    simulate, DeckResponse, ExcitationField, GroundMotion, Measures, Origin, Preset, RiskSummary,
+    Scenario, SimdLevel, SolverOptions, VehicleParams,
 };
 use quakedrive::study::{
     curves, fragility_curves, horizontal_pga_m_s2, ranking, run_all, Axis, ObservedLevel,
@@ -32,6 +34,7 @@ fn run_study(
         &runs,
         &indices,
         &SolverOptions::default(),
+        SimdLevel::best(),
         &AtomicBool::new(false),
         &|i, r| {
             out.lock().unwrap()[i] = Some(r.unwrap());
@@ -81,10 +84,14 @@ fn parallel_runs_equal_the_same_runs_one_by_one_and_curves_collect_them() {
         );
         direct.duration_s = Some(12.0);
         direct.excitation_scale = run.scenario.excitation_scale;
+        direct.measures = Measures::Window;
         let expected = simulate(&field, &direct, &SolverOptions::default(), None)
             .unwrap()
             .summary;
-        assert_eq!(summary.as_ref().unwrap(), &expected, "bit for bit");
+        common::assert_json_close(
+            &serde_json::to_value(summary.as_ref().unwrap()).unwrap(),
+            &serde_json::to_value(&expected).unwrap(),
+        );
     }
     let done: Vec<(usize, RunMeasures)> = summaries
         .iter()
@@ -288,6 +295,7 @@ fn a_stop_ends_a_study_early() {
             &runs,
             &indices,
             &SolverOptions::default(),
+            SimdLevel::best(),
             &stop,
             &|_, _| {
                 if finished.fetch_add(1, Ordering::SeqCst) == 3 {

@@ -103,7 +103,7 @@ struct ScaleOutArgs {
     /// fails its job, with the last error.
     #[arg(long, env = "QUAKEDRIVE_MAX_ATTEMPTS", default_value_t = 3)]
     max_attempts: u32,
-    /// Runs per shard of a study (0: from the study's size, at least 64, at most about
+    /// Runs per shard of a study (0: from the study's size, at least 256, at most about
     /// 1000 shards). Set by the API processes.
     #[arg(long, env = "QUAKEDRIVE_SHARD_RUNS", default_value_t = 0)]
     shard_runs: usize,
@@ -114,6 +114,10 @@ struct ScaleOutArgs {
     /// listens for notifications; size PostgreSQL's max_connections for all processes.
     #[arg(long, env = "QUAKEDRIVE_DB_MAX_CONNECTIONS")]
     db_max_connections: Option<u32>,
+    /// Instruction set of the batch solver: `auto` (the widest this CPU has), `avx512`,
+    /// `avx2`, `neon`, or `off` (the scalar solver for every run).
+    #[arg(long, env = "QUAKEDRIVE_SIMD", default_value = "auto")]
+    simd: String,
 }
 
 // Parsed once per process: the size of its variants does not matter.
@@ -747,6 +751,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 shard_runs: scale_out.shard_runs,
                 poll_s: scale_out.poll_s,
                 db_max_connections: scale_out.db_max_connections,
+                simd: crate::service::simd_choice(&scale_out.simd)?,
             };
             let runtime = tokio::runtime::Runtime::new().map_err(|e| e.to_string())?;
             runtime.block_on(crate::service::run(settings))

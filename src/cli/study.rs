@@ -206,6 +206,7 @@ pub fn run_study_file(
         &runs,
         &indices,
         &options,
+        crate::sim::SimdLevel::best(),
         &AtomicBool::new(false),
         &|i, r| {
             if let Ok(mut all) = results.lock() {

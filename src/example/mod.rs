@@ -28,7 +28,7 @@ pub fn example_chainages_m() -> Vec<f64> {
     // short pier, 38 x 15 m of stayed spans and 5 m to mid-span: 665 m.
     let mut half = vec![18.75; 4];
     half.extend([7.5, 7.5]);
-    half.extend(std::iter::repeat(15.0).take(38));
+    half.extend(std::iter::repeat_n(15.0, 38));
     half.push(5.0);
     debug_assert_eq!(half.len(), 45);
     let mut x = vec![0.0];

@@ -35,7 +35,7 @@ pub fn viaduct_spec() -> ViaductSpec {
         mass_kg_m: 22_500.0,
     };
     let mut supports = vec![Support::Roller];
-    supports.extend(std::iter::repeat(Support::Column(column)).take(SPANS - 1));
+    supports.extend(std::iter::repeat_n(Support::Column(column), SPANS - 1));
     supports.push(Support::Roller);
     ViaductSpec {
         spans_m: vec![LENGTH_M / SPANS as f64; SPANS],

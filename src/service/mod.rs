@@ -94,6 +94,29 @@ pub struct Settings {
     /// Connections to PostgreSQL this process may hold (default 16), besides the one
     /// listening for notifications.
     pub db_max_connections: Option<u32>,
+    /// Instruction set of the batch solver (`None`: the scalar solver for every run).
+    pub simd: Option<crate::sim::SimdLevel>,
+}
+
+/// The batch solver's instruction set from `--simd`: `auto` is the widest this CPU has;
+/// a named one it lacks is an error rather than a silent fallback.
+pub fn simd_choice(name: &str) -> Result<Option<crate::sim::SimdLevel>, String> {
+    use crate::sim::SimdLevel;
+    match name {
+        "auto" => Ok(SimdLevel::best()),
+        "off" => Ok(None),
+        other => {
+            let level =
+                SimdLevel::from_name(other).map_err(|e| format!("--simd: {e}, auto or off"))?;
+            if SimdLevel::available().contains(&level) {
+                Ok(Some(level))
+            } else {
+                Err(format!(
+                    "--simd {other}: this CPU does not have it; give auto or off"
+                ))
+            }
+        }
+    }
 }
 
 /// Runs the service until Ctrl-C or SIGTERM, then shuts down gracefully: stops taking
@@ -161,7 +184,10 @@ pub async fn run(settings: Settings) -> Result<(), String> {
         fields: inputs::FieldCache::default(),
         changes: tokio::sync::broadcast::channel(1024).0,
         metrics: metrics::Metrics::default(),
-        solver: jobs::solver_pool::SolverPool::new(if runs_jobs { settings.workers } else { 1 })?,
+        solver: jobs::solver_pool::SolverPool::new(
+            if runs_jobs { settings.workers } else { 1 },
+            settings.simd,
+        )?,
         identity,
         running: worker::Running::default(),
         studies: jobs::kinds::study::StudyCache::default(),

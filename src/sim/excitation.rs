@@ -369,7 +369,7 @@ impl DeckResponse {
         error::positive("deck.dt_s", dt_s)?;
 
         let len = accel_x_m_s2.len();
-        if len % n_nodes != 0 {
+        if !len.is_multiple_of(n_nodes) {
             return Err(SimError::LengthMismatch {
                 series: "deck.x".into(),
                 actual: len,
@@ -601,6 +601,16 @@ impl DeckResponse {
     }
 }
 
+/// One time of an [`ExcitationField`]: the ground's acceleration then and where the
+/// time falls in the deck record.
+#[derive(Debug, Clone, Copy)]
+pub struct FieldTime {
+    /// The time [s].
+    pub t_s: f64,
+    ground: [f64; 4],
+    deck: Option<(usize, f64)>,
+}
+
 /// What a vehicle feels: the deck where it is on the deck ([x_1, x_n] inclusive),
 /// the ground motion before x_1 and after x_n. A field with no deck (a road) is
 /// valid.
@@ -672,19 +682,40 @@ impl ExcitationField {
         t_s: f64,
         hints: &mut [usize; N],
     ) -> [[f64; 4]; N] {
+        self.sample_points_at(&self.at_time(t_s), x_m, hints)
+    }
+
+    /// What [`ExcitationField::sample_points_at`] needs of time `t_s`, found once for
+    /// every vehicle stepping to it.
+    #[inline]
+    pub fn at_time(&self, t_s: f64) -> FieldTime {
         let [gx, gy, gz] = self.ground.sample(t_s);
-        let ground = [gx, gy, gz, 0.0];
+        FieldTime {
+            t_s,
+            ground: [gx, gy, gz, 0.0],
+            deck: self.deck.as_ref().and_then(|deck| deck.time_bracket(t_s)),
+        }
+    }
+
+    /// [`ExcitationField::sample_points_hinted`] at the time `at` was found for.
+    #[inline]
+    pub fn sample_points_at<const N: usize>(
+        &self,
+        at: &FieldTime,
+        x_m: [f64; N],
+        hints: &mut [usize; N],
+    ) -> [[f64; 4]; N] {
+        let ground = at.ground;
         let Some(deck) = &self.deck else {
             return [ground; N];
         };
-        let bracket = deck.time_bracket(t_s);
         let mut out = [ground; N];
         for ((value, &x), hint) in out.iter_mut().zip(&x_m).zip(hints.iter_mut()) {
             if x.is_nan() {
                 *value = [0.0; 4];
             } else if x >= deck.start_m() && x <= deck.end_m() {
                 *hint = deck.interval_of(x, *hint);
-                *value = bracket.map_or([0.0; 4], |(k, fraction)| {
+                *value = at.deck.map_or([0.0; 4], |(k, fraction)| {
                     deck.sample_in_interval(x, *hint, k, fraction)
                 });
             }

@@ -162,6 +162,22 @@ impl QuarterCar {
         self.hold.step(x, road_accel_now, road_accel_next)
     }
 
+    /// The discretisation `x_{n+1} = Phi x_n + G0 a_n + G1 a_{n+1}` (row-major Phi), for
+    /// the batch solver.
+    pub(super) fn hold(&self) -> ([[f64; 4]; 4], [f64; 4], [f64; 4]) {
+        let h = &self.hold;
+        (
+            std::array::from_fn(|i| std::array::from_fn(|j| h.phi[(i, j)])),
+            std::array::from_fn(|i| h.g0[i]),
+            std::array::from_fn(|i| h.g1[i]),
+        )
+    }
+
+    /// The parameters it was built from.
+    pub(super) fn params(&self) -> &QuarterCarParams {
+        &self.params
+    }
+
     /// Dynamic increment of the tyre's normal load, -(k_1 z_1 + c_1 z_1'), positive when
     /// the tyre is compressed further than under the static load.
     #[inline]
@@ -214,6 +230,21 @@ impl GroundBodyTransfer {
     #[inline]
     pub fn step(&self, x: &TransferState, ag_now: f64, ag_next: f64) -> TransferState {
         self.hold.step(x, ag_now, ag_next)
+    }
+
+    /// The discretisation (row-major Phi, G0, G1), for the batch solver.
+    pub(super) fn hold(&self) -> ([[f64; 2]; 2], [f64; 2], [f64; 2]) {
+        let h = &self.hold;
+        (
+            std::array::from_fn(|i| std::array::from_fn(|j| h.phi[(i, j)])),
+            std::array::from_fn(|i| h.g0[i]),
+            std::array::from_fn(|i| h.g1[i]),
+        )
+    }
+
+    /// `c/m` and `k/m` of the transferred acceleration.
+    pub(super) fn coefficients(&self) -> (f64, f64) {
+        (self.c_over_m, self.k_over_m)
     }
 
     /// Absolute acceleration of the body, the paper's transferred acceleration.

@@ -8,6 +8,7 @@
 //! * [`model`]: roll, pitch, yaw, sliding and the CPLM update (Eqs. 1-3, 9-19).
 //! * [`scenario`], [`output`]: what a run is asked and what it answers.
 
+pub mod batch;
 pub mod error;
 pub mod excitation;
 pub mod linear;
@@ -17,11 +18,14 @@ pub mod scenario;
 pub mod tyre;
 pub mod vehicle;
 
+pub use batch::{solve_all, SimdLevel};
 pub use error::SimError;
-pub use excitation::{DeckResponse, ExcitationField, GroundMotion};
+pub use excitation::{DeckResponse, ExcitationField, FieldTime, GroundMotion};
 pub use model::{simulate, Simulation};
 pub use output::{
-    Channel, HistoryRequest, LiftOff, Peak, RiskSummary, RunOutput, TimeHistory, Wheel,
+    Channel, HistoryRequest, LiftOff, Peak, RiskSummary, RunEnd, RunOutput, TimeHistory, Wheel,
 };
-pub use scenario::{DriverBraking, Origin, Scenario, SolverOptions, SummaryWindow, Travel};
+pub use scenario::{
+    DriverBraking, Measures, Origin, Scenario, SolverOptions, SummaryWindow, Travel,
+};
 pub use vehicle::{Preset, VehicleParams};

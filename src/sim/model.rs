@@ -30,130 +30,132 @@ use super::linear::{
     GroundBodyTransfer, QuarterCar, QuarterCarParams, QuarterCarState, TransferState,
 };
 use super::output::{
-    Channel, HistoryRequest, LiftOff, Peak, RiskSummary, RunOutput, TimeHistory, Wheel,
+    Channel, HistoryRequest, LiftOff, Peak, RiskSummary, RunEnd, RunOutput, TimeHistory, Wheel,
 };
-use super::scenario::{Scenario, SolverOptions, SummaryWindow};
+use super::scenario::{Measures, Scenario, SolverOptions, SummaryWindow};
 use super::tyre::MagicFormulaTyre;
 use super::vehicle::GRAVITY_M_S2;
 
 /// Index of the quarter-car discretisation (front or rear axle) of each wheel.
-const AXLE_OF: [usize; 4] = [0, 0, 1, 1];
+pub(super) const AXLE_OF: [usize; 4] = [0, 0, 1, 1];
 
 /// Constants of one run, fixed at set-up.
 #[derive(Debug, Clone)]
-struct Constants {
-    dt_s: f64,
-    n_steps: usize,
-    start_time_s: f64,
+pub(super) struct Constants {
+    pub(super) dt_s: f64,
+    pub(super) n_steps: usize,
+    pub(super) start_time_s: f64,
     /// Factor on the sampled excitation (1 unless scaled to a target PGA).
-    excitation_scale: f64,
-    origin_chainage_m: f64,
-    travel_sign: f64,
+    pub(super) excitation_scale: f64,
+    pub(super) origin_chainage_m: f64,
+    pub(super) travel_sign: f64,
     /// Lateral position of the lane centre on the deck, +Y [m].
-    lane_offset_m: f64,
-    intended_speed_m_s: f64,
+    pub(super) lane_offset_m: f64,
+    pub(super) intended_speed_m_s: f64,
     /// The braking driver: braking starts this long after the run starts [s], at this
     /// deceleration [m/s^2].
-    braking: Option<(f64, f64)>,
+    pub(super) braking: Option<(f64, f64)>,
     /// Per wheel, the slip ratio at which the tyre gives no longitudinal force under its
     /// static load: the powertrain's offset on the speed it holds.
-    zero_force_slip: [f64; 4],
-    mass_kg: f64,
-    yaw_inertia_kg_m2: f64,
-    cg_to_front_m: f64,
-    cg_to_rear_m: f64,
-    wheelbase_m: f64,
-    track_m: f64,
-    cg_height_m: f64,
-    roll_stiffness_n_m: f64,
+    pub(super) zero_force_slip: [f64; 4],
+    pub(super) mass_kg: f64,
+    pub(super) yaw_inertia_kg_m2: f64,
+    pub(super) cg_to_front_m: f64,
+    pub(super) cg_to_rear_m: f64,
+    pub(super) wheelbase_m: f64,
+    pub(super) track_m: f64,
+    pub(super) cg_height_m: f64,
+    pub(super) roll_stiffness_n_m: f64,
     /// K_phi - m g h of Eq. (1).
-    net_roll_stiffness_n_m: f64,
+    pub(super) net_roll_stiffness_n_m: f64,
     /// 2 K (l_f^2 + l_r^2) of Eq. (2).
-    pitch_stiffness_n_m: f64,
-    steering_stiffness_n_m: f64,
-    max_steer_rad: f64,
-    rolling_resistance: f64,
-    friction: f64,
-    low_speed_m_s: f64,
+    pub(super) pitch_stiffness_n_m: f64,
+    pub(super) steering_stiffness_n_m: f64,
+    pub(super) max_steer_rad: f64,
+    pub(super) rolling_resistance: f64,
+    pub(super) friction: f64,
+    pub(super) low_speed_m_s: f64,
     /// Contact points in the vehicle frame (x forward, y left), paper order 11 12 21 22.
-    wheel_xy_m: [[f64; 2]; 4],
-    static_load_n: [f64; 4],
-    window: (f64, f64),
+    pub(super) wheel_xy_m: [[f64; 2]; 4],
+    pub(super) static_load_n: [f64; 4],
+    pub(super) window: (f64, f64),
+    /// Why the run ends after `n_steps`.
+    pub(super) end: RunEnd,
 }
 
 /// Per-step quantities kept for the recorder and the summary.
 #[derive(Debug, Clone, Copy, Default)]
-struct Diagnostics {
-    felt_accel: [f64; 3],
-    transferred_veh: [f64; 2],
-    body_accel_vert: f64,
-    roll_rad: f64,
-    pitch_rad: f64,
-    steer_rad: f64,
-    normal_load_n: [f64; 4],
-    tan_slip_angle: [f64; 4],
-    slip_ratio: [f64; 4],
-    tyre_fx_n: [f64; 4],
-    tyre_fy_n: [f64; 4],
+pub(super) struct Diagnostics {
+    pub(super) felt_accel: [f64; 3],
+    pub(super) transferred_veh: [f64; 2],
+    pub(super) body_accel_vert: f64,
+    pub(super) roll_rad: f64,
+    pub(super) pitch_rad: f64,
+    pub(super) steer_rad: f64,
+    pub(super) normal_load_n: [f64; 4],
+    pub(super) tan_slip_angle: [f64; 4],
+    pub(super) slip_ratio: [f64; 4],
+    pub(super) tyre_fx_n: [f64; 4],
+    pub(super) tyre_fy_n: [f64; 4],
 }
 
 /// The dynamic state.
 #[derive(Debug, Clone, Copy, Default)]
-struct State {
+pub(super) struct State {
     /// Road-relative position of the centre of gravity in the lane frame: along the lane
     /// from the origin, and to the left of the lane centre [m].
-    along_m: f64,
-    across_m: f64,
+    pub(super) along_m: f64,
+    pub(super) across_m: f64,
     /// Heading relative to the lane [rad], and its sine and cosine.
-    heading_rad: f64,
-    heading_sin_cos: [f64; 2],
+    pub(super) heading_rad: f64,
+    pub(super) heading_sin_cos: [f64; 2],
     /// Velocity along and across the vehicle axis relative to the road, yaw rate.
-    u_m_s: f64,
-    w_m_s: f64,
-    yaw_rate_rad_s: f64,
-    quarter: [QuarterCarState; 4],
-    transfer: [TransferState; 2],
+    pub(super) u_m_s: f64,
+    pub(super) w_m_s: f64,
+    pub(super) yaw_rate_rad_s: f64,
+    pub(super) quarter: [QuarterCarState; 4],
+    pub(super) transfer: [TransferState; 2],
     /// Transferred acceleration at the start of the step (lane frame).
-    transferred_lane: [f64; 2],
+    pub(super) transferred_lane: [f64; 2],
     /// Road accelerations at the start of the step: lane frame (along, across), axles' vertical.
-    road_accel_lane: [f64; 2],
-    road_accel_wheel_z: [f64; 4],
+    pub(super) road_accel_lane: [f64; 2],
+    pub(super) road_accel_wheel_z: [f64; 4],
     /// Ground contact forces of the last step over m, vehicle frame (x, y): the body's
     /// absolute acceleration that Eqs. (1)-(2) see.
-    specific_force: [f64; 2],
+    pub(super) specific_force: [f64; 2],
     /// The same one step earlier.
-    specific_force_prev: [f64; 2],
+    pub(super) specific_force_prev: [f64; 2],
     /// Self-aligning torque of the two front tyres, last step.
-    front_aligning_n_m: f64,
+    pub(super) front_aligning_n_m: f64,
     /// Steering angle of the front wheels (in equilibrium with their aligning torque).
-    steer_rad: f64,
+    pub(super) steer_rad: f64,
     /// Deck intervals of the CG and the axles at the last step (lookup hints).
-    deck_intervals: [usize; 3],
+    pub(super) deck_intervals: [usize; 3],
     /// Road motion at the vehicle, integrated from the felt acceleration (lane frame).
-    road_velocity: [f64; 2],
-    road_displacement: [f64; 2],
+    pub(super) road_velocity: [f64; 2],
+    pub(super) road_displacement: [f64; 2],
     /// Circumferential speed the powertrain holds each wheel at (unused when free rolling):
     /// constant, or falling while the driver brakes.
-    wheel_speed_m_s: [f64; 4],
+    pub(super) wheel_speed_m_s: [f64; 4],
     /// No drive or brake torque: at rest from the start, or after the driver stopped.
-    free_rolling: bool,
+    pub(super) free_rolling: bool,
 }
 
 /// Running summary.
 #[derive(Debug, Clone, Default)]
-struct Tally {
-    lateral_window: Peak,
-    lateral: Peak,
-    longitudinal: Peak,
-    sliding_onset_s: Option<f64>,
-    lift_off: [Option<f64>; 4],
-    ltr: Peak,
-    roll: Peak,
-    heading: Peak,
-    felt: [Peak; 3],
-    started_on_deck: bool,
-    left_deck_at_s: Option<f64>,
-    on_deck_in_window: bool,
+pub(super) struct Tally {
+    pub(super) lateral_window: Peak,
+    pub(super) lateral: Peak,
+    pub(super) longitudinal: Peak,
+    pub(super) sliding_onset_s: Option<f64>,
+    pub(super) lift_off: [Option<f64>; 4],
+    pub(super) ltr: Peak,
+    pub(super) roll: Peak,
+    pub(super) heading: Peak,
+    pub(super) felt: [Peak; 3],
+    pub(super) started_on_deck: bool,
+    pub(super) left_deck_at_s: Option<f64>,
+    pub(super) on_deck_in_window: bool,
 }
 
 /// Recorder of the requested channels, allocated once.
@@ -166,17 +168,17 @@ struct Recorder {
 /// One vehicle run, advanced step by step so that callers can report progress and cancel.
 #[derive(Debug, Clone)]
 pub struct Simulation<'a> {
-    field: &'a ExcitationField,
-    k: Constants,
-    tyre: MagicFormulaTyre,
-    quarter_cars: [QuarterCar; 2],
-    transfer: GroundBodyTransfer,
-    state: State,
-    diag: Diagnostics,
-    tally: Tally,
+    pub(super) field: &'a ExcitationField,
+    pub(super) k: Constants,
+    pub(super) tyre: MagicFormulaTyre,
+    pub(super) quarter_cars: [QuarterCar; 2],
+    pub(super) transfer: GroundBodyTransfer,
+    pub(super) state: State,
+    pub(super) diag: Diagnostics,
+    pub(super) tally: Tally,
     recorder: Option<Recorder>,
-    step: usize,
-    ground_pga: Peak,
+    pub(super) step: usize,
+    pub(super) ground_pga: Peak,
 }
 
 impl<'a> Simulation<'a> {
@@ -283,6 +285,17 @@ impl<'a> Simulation<'a> {
             SummaryWindow::AfterGroundPga { duration_s } => (pga_t, pga_t + duration_s),
             SummaryWindow::Explicit { start_s, end_s } => (start_s, end_s),
         };
+        let (n_steps, end) = match scenario.measures {
+            Measures::Window => {
+                let last = last_step_in_window(scenario.start_time_s, dt, window.1, n_steps);
+                if last < n_steps {
+                    (last, RunEnd::WindowOver)
+                } else {
+                    (n_steps, RunEnd::EndOfRun)
+                }
+            }
+            Measures::WholeRun => (n_steps, RunEnd::EndOfRun),
+        };
 
         let k = Constants {
             dt_s: dt,
@@ -315,6 +328,7 @@ impl<'a> Simulation<'a> {
             wheel_xy_m,
             static_load_n,
             window,
+            end,
         };
 
         let recorder = history.map(|h| {
@@ -734,7 +748,7 @@ impl<'a> Simulation<'a> {
         let (x_cg_now, _, _) = self.chainages(self.state.along_m, self.state.heading_rad);
         self.observe(t_next, x_cg_now);
         if let Some(rec) = &self.recorder {
-            if self.step % rec.decimation == 0 || self.step == self.k.n_steps {
+            if self.step.is_multiple_of(rec.decimation) || self.step == self.k.n_steps {
                 self.record(t_next, x_cg_now);
             }
         }
@@ -873,6 +887,12 @@ impl<'a> Simulation<'a> {
             on_deck_in_window: t.on_deck_in_window,
             final_chainage_m: x_cg,
             steps: self.step,
+            ended_at_s: self.k.start_time_s + self.step as f64 * self.k.dt_s,
+            end: if self.is_done() {
+                self.k.end
+            } else {
+                RunEnd::EndOfRun
+            },
         }
     }
 
@@ -888,7 +908,7 @@ impl<'a> Simulation<'a> {
 
 /// Slip ratio at which the tyre gives no longitudinal force under `load_n` (the
 /// Magic Formula's horizontal and vertical shifts make it slightly non-zero).
-fn zero_force_slip_ratio(tyre: &MagicFormulaTyre, load_n: f64) -> f64 {
+pub(super) fn zero_force_slip_ratio(tyre: &MagicFormulaTyre, load_n: f64) -> f64 {
     let mut kappa = 0.0;
     for _ in 0..20 {
         let f = tyre.longitudinal(load_n, kappa);
@@ -906,6 +926,29 @@ fn zero_force_slip_ratio(tyre: &MagicFormulaTyre, load_n: f64) -> f64 {
     } else {
         0.0
     }
+}
+
+/// The last step, at most `n_steps`, whose record time `start + k dt` (the time the
+/// summary sees it at) is within a window ending at `end_s`; 0 when the window ends
+/// before the run starts.
+fn last_step_in_window(start_s: f64, dt_s: f64, end_s: f64, n_steps: usize) -> usize {
+    let at = |k: usize| start_s + k as f64 * dt_s;
+    let guess = ((end_s - start_s) / dt_s).floor();
+    if guess.is_nan() || guess < 0.0 {
+        return 0;
+    }
+    if guess >= n_steps as f64 {
+        return n_steps;
+    }
+    // The guess is within a step of the answer; the loops settle the rounding.
+    let mut k = guess as usize;
+    while k > 0 && at(k) > end_s {
+        k -= 1;
+    }
+    while k < n_steps && at(k + 1) <= end_s {
+        k += 1;
+    }
+    k
 }
 
 /// Runs one scenario to the end.

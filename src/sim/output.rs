@@ -265,10 +265,29 @@ pub struct RiskSummary {
     pub final_chainage_m: f64,
     /// Number of time steps integrated.
     pub steps: usize,
+    /// Record time at which the run ended [s] (summaries stored before this field
+    /// existed read as 0).
+    #[serde(default)]
+    pub ended_at_s: f64,
+    /// Why the run ended there.
+    #[serde(default)]
+    pub end: RunEnd,
 }
 
 fn on_deck_unknown() -> bool {
     true
+}
+
+/// Why a run ended where it did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, utoipa::ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum RunEnd {
+    /// It ran its whole length (`duration_s`, or to the end of the excitation).
+    #[default]
+    EndOfRun,
+    /// Only the window's measures were asked (`measures: window`) and the window was
+    /// over: nothing after it can change them.
+    WindowOver,
 }
 
 /// Everything one run produces.

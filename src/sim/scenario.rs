@@ -65,6 +65,18 @@ impl Default for SummaryWindow {
     }
 }
 
+/// Which measures a run must give, and so how long it runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, utoipa::ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Measures {
+    /// Every measure over the whole run (to `duration_s` or the end of the excitation).
+    #[default]
+    WholeRun,
+    /// The measures of the summary window (the headline, the margins, the ranking): the
+    /// run ends at the window's end, and its whole-run peaks cover the run up to there.
+    Window,
+}
+
 /// One vehicle run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Scenario {
@@ -93,6 +105,9 @@ pub struct Scenario {
     /// The driver (beyond the paper, default none: the speed is held, as in the paper).
     #[serde(default)]
     pub driver: Option<DriverBraking>,
+    /// Which measures the run must give (default: the whole run's).
+    #[serde(default)]
+    pub measures: Measures,
 }
 
 /// A driver who, `reaction_time_s` after the run starts (the shaking is felt), brakes at a
@@ -127,6 +142,7 @@ impl Scenario {
             window: SummaryWindow::default(),
             excitation_scale: 1.0,
             driver: None,
+            measures: Measures::WholeRun,
         }
     }
 

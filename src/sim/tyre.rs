@@ -409,7 +409,7 @@ impl LateralForce {
 
 /// `tan α` beyond ± this is clamped (α within 1e-6 rad of ±π/2), which keeps `B·tan α`
 /// finite.
-const MAX_TAN_SLIP: f64 = 1.0e6;
+pub(super) const MAX_TAN_SLIP: f64 = 1.0e6;
 
 /// The factors of one Magic Formula curve
 /// `y(x) = D·sin(C·atan(B·x' − E·(B·x' − atan(B·x')))) + SV`, `x' = x + SH`.
@@ -481,25 +481,25 @@ fn stiffness_factor(k_per_fz: f64, c: f64, mu: f64) -> f64 {
 #[derive(Debug, Clone)]
 pub struct MagicFormulaTyre {
     /// The set as given, for reporting.
-    original: MagicFormulaCoefficients,
+    pub(super) original: MagicFormulaCoefficients,
     /// The set in the ISO convention of the outputs (mirrored in α if needed).
-    c: MagicFormulaCoefficients,
-    scaling: TyreScaling,
+    pub(super) c: MagicFormulaCoefficients,
+    pub(super) scaling: TyreScaling,
     /// Whether the lateral coefficients were mirrored in slip angle.
-    mirrored_lateral: bool,
+    pub(super) mirrored_lateral: bool,
     /// `Fz0' = λFz0·FNOMIN`.
-    fz0: f64,
-    inv_fz0: f64,
+    pub(super) fz0: f64,
+    pub(super) inv_fz0: f64,
     /// Load above which the outputs are saturated.
-    fz_max: f64,
-    lambda_mu: f64,
-    inv_lambda_mu: f64,
+    pub(super) fz_max: f64,
+    pub(super) lambda_mu: f64,
+    pub(super) inv_lambda_mu: f64,
     /// `R0/Fz0'` of the trail (4.E42).
-    r0_over_fz0: f64,
+    pub(super) r0_over_fz0: f64,
     /// `2·pKy1/pKy2` of `Kyα/Fz`.
-    ky_gain: f64,
+    pub(super) ky_gain: f64,
     /// `1/(pKy2·Fz0')` of `Kyα`.
-    inv_ky_load: f64,
+    pub(super) inv_ky_load: f64,
 }
 
 /// Load-dependent quantities shared by one evaluation.

@@ -13,7 +13,7 @@ pub use aggregate::{
     ObservedLevel, RunMeasures,
 };
 pub use fragility::{fit_lognormal, Fragility, FragilityError};
-pub use run::{run_all, run_one};
+pub use run::run_all;
 pub use spec::{
     horizontal_pga_m_s2, ExplicitRun, Origins, PaperStudy, PgaLevels, StudyRun, StudySpec, Sweep,
     Values, VehicleSpec,

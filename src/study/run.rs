@@ -1,51 +1,26 @@
 //! Running a study's runs in parallel on the current rayon pool.
 
-use std::sync::atomic::{AtomicBool, Ordering};
-
-use rayon::prelude::*;
+use std::sync::atomic::AtomicBool;
 
 use super::spec::StudyRun;
-use crate::sim::{ExcitationField, RiskSummary, SimError, Simulation, SolverOptions};
-
-/// Steps between two looks at the stop flag: a few milliseconds of work.
-const STEPS_PER_CHECK: usize = 2000;
-
-/// One run to its end; `None` when `stop` turned true first.
-pub fn run_one(
-    field: &ExcitationField,
-    run: &StudyRun,
-    options: &SolverOptions,
-    stop: &AtomicBool,
-) -> Option<Result<RiskSummary, SimError>> {
-    let mut sim = match Simulation::new(field, &run.scenario, options, None) {
-        Ok(sim) => sim,
-        Err(e) => return Some(Err(e)),
-    };
-    while sim.advance(STEPS_PER_CHECK) {
-        if stop.load(Ordering::Relaxed) {
-            return None;
-        }
-    }
-    Some(Ok(sim.finish().summary))
-}
+use crate::sim::{solve_all, ExcitationField, RiskSummary, SimError, SimdLevel, SolverOptions};
 
 /// Runs `indices` of `runs` in parallel (on the rayon pool this is called from), handing
-/// each result to `sink` as it ends, until all are done or `stop` turns true.
+/// each result to `sink` as it ends, until all are done or `stop` turns true. With a
+/// `level`, the runs of one field and vehicle share SIMD registers (the batch solver);
+/// without, each runs on the scalar solver.
 pub fn run_all(
     fields: &[&ExcitationField],
     runs: &[StudyRun],
     indices: &[usize],
     options: &SolverOptions,
+    level: Option<SimdLevel>,
     stop: &AtomicBool,
     sink: &(dyn Fn(usize, Result<RiskSummary, SimError>) + Sync),
 ) {
-    indices.par_iter().for_each(|&i| {
-        if stop.load(Ordering::Relaxed) {
-            return;
-        }
-        let run = &runs[i];
-        if let Some(result) = run_one(fields[run.field], run, options, stop) {
-            sink(i, result);
-        }
-    });
+    let todo: Vec<(usize, &ExcitationField, &crate::sim::Scenario)> = indices
+        .iter()
+        .map(|&i| (i, fields[runs[i].field], &runs[i].scenario))
+        .collect();
+    solve_all(&todo, options, level, stop, sink);
 }

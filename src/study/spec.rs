@@ -208,6 +208,11 @@ pub struct StudySpec {
     /// A driver who brakes to a stop, in every run (default none: speeds are held).
     #[serde(default)]
     pub driver: Option<crate::sim::DriverBraking>,
+    /// Which measures every run gives (default `window`: each run ends when its summary
+    /// window is over; the headline, the margins, the curves and the ranking are the
+    /// window's). `whole_run` runs each to `duration_s` or the end of the excitation.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub measures: Option<crate::sim::Measures>,
 }
 
 /// One run of a study, resolved.
@@ -285,6 +290,7 @@ impl StudySpec {
             let mut s = Scenario::new(vehicle, origin, speed);
             s.duration_s = self.duration_s;
             s.driver = self.driver;
+            s.measures = self.measures.unwrap_or(crate::sim::Measures::Window);
             if let Some(w) = self.window {
                 s.window = w;
             }

@@ -283,3 +283,38 @@ pub fn create_key_of(db: &Db, name: &str, tenant: &str) -> String {
     assert_eq!(lines.len(), 1, "only the key is printed: {text}");
     lines[0].to_owned()
 }
+
+/// Asserts that two JSON documents are equal, numbers to within 1e-12 relative (1e-15
+/// absolute near zero): the batch solver's summaries against the scalar solver's, which
+/// agree to that (docs/model.md, tests/batch.rs), not bit for bit.
+pub fn assert_json_close(got: &Value, want: &Value) {
+    fn walk(got: &Value, want: &Value, at: &str) {
+        match (got, want) {
+            (Value::Number(a), Value::Number(b)) => {
+                let (a, b) = (a.as_f64().unwrap(), b.as_f64().unwrap());
+                let tolerance = 1e-12 * b.abs() + 1e-15;
+                assert!(
+                    (a - b).abs() <= tolerance,
+                    "{at}: {a:e} against {b:e} (|diff| {:e})",
+                    (a - b).abs()
+                );
+            }
+            (Value::Array(a), Value::Array(b)) => {
+                assert_eq!(a.len(), b.len(), "{at}: lengths");
+                for (i, (x, y)) in a.iter().zip(b).enumerate() {
+                    walk(x, y, &format!("{at}[{i}]"));
+                }
+            }
+            (Value::Object(a), Value::Object(b)) => {
+                let keys =
+                    |m: &serde_json::Map<String, Value>| m.keys().cloned().collect::<Vec<String>>();
+                assert_eq!(keys(a), keys(b), "{at}: keys");
+                for (k, x) in a {
+                    walk(x, &b[k], &format!("{at}.{k}"));
+                }
+            }
+            _ => assert_eq!(got, want, "{at}"),
+        }
+    }
+    walk(got, want, "");
+}

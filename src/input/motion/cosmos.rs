@@ -397,9 +397,10 @@ fn channel_dt(
     let fits = |dt: f64| {
         dt > 0.0
             && dt.is_finite()
-            && channel.data.approx_secs.map_or(true, |secs| {
-                (npts * dt - secs).abs() <= 1.0f64.max(0.02 * secs)
-            })
+            && channel
+                .data
+                .approx_secs
+                .is_none_or(|secs| (npts * dt - secs).abs() <= 1.0f64.max(0.02 * secs))
     };
     let from_62 = channel.real(62).map(|ms| ms / 1000.0);
     let from_34 = channel.real(34);

@@ -165,6 +165,10 @@ pub struct SimulationRequest {
     /// measures [m], 2 to 10 (default 3.5).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub lane_width_m: Option<f64>,
+    /// Which measures every run gives (default `whole_run`; `window` ends each run when
+    /// its summary window is over, which is all the headline and the margins need).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub measures: Option<crate::sim::Measures>,
 }
 
 impl SimulationRequest {
@@ -220,6 +224,7 @@ impl SimulationRequest {
                     scenario.window = w;
                 }
                 scenario.driver = run.driver;
+                scenario.measures = self.measures.unwrap_or_default();
                 scenario
                     .validate(field)
                     .map_err(|e: SimError| at(e.to_string()))?;

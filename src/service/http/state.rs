@@ -42,11 +42,12 @@ pub struct ApiState {
 impl ApiState {
     /// How many runs each shard of `job` holds: a simulation is one shard (its few runs
     /// are sequential); a study is cut so that many workers share it, in shards big
-    /// enough that claiming is a small part of the work (64 runs: about 0.5 s of one
-    /// core) and few enough that the queue stays small (at most about 1000).
+    /// enough that claiming is a small part of the work and that the batch solver fills
+    /// its lanes (256 runs: about 0.3 s of one core for the paper's runs, which end with
+    /// their window) and few enough that the queue stays small (at most about 1000).
     pub fn runs_per_shard(&self, job: &NewJob<'_>) -> usize {
         match (job.kind, self.shard_runs) {
-            ("study", 0) => job.runs.div_ceil(1000).max(64),
+            ("study", 0) => job.runs.div_ceil(1000).max(256),
             ("study", n) => n,
             _ => job.runs.max(1),
         }

@@ -16,11 +16,13 @@ const NICE_INCREMENT: libc::c_int = 10;
 #[derive(Debug, Clone)]
 pub struct SolverPool {
     pool: Arc<rayon::ThreadPool>,
+    simd: Option<crate::sim::SimdLevel>,
 }
 
 impl SolverPool {
-    /// A pool of `threads` solver threads.
-    pub fn new(threads: usize) -> Result<SolverPool, String> {
+    /// A pool of `threads` solver threads running the batch solver at `simd` (`None`:
+    /// the scalar solver).
+    pub fn new(threads: usize, simd: Option<crate::sim::SimdLevel>) -> Result<SolverPool, String> {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads.max(1))
             .thread_name(|i| format!("quakedrive-solver-{i}"))
@@ -39,7 +41,13 @@ impl SolverPool {
             .map_err(|e| format!("cannot start the solver threads: {e}"))?;
         Ok(SolverPool {
             pool: Arc::new(pool),
+            simd,
         })
+    }
+
+    /// The batch solver's instruction set, `None` for the scalar solver.
+    pub fn simd(&self) -> Option<crate::sim::SimdLevel> {
+        self.simd
     }
 
     /// Runs `work` on a solver thread; `None` if it panicked.
@@ -72,7 +80,7 @@ mod tests {
 
     #[tokio::test]
     async fn runs_work_and_survives_a_panic() {
-        let pool = SolverPool::new(2).unwrap();
+        let pool = SolverPool::new(2, None).unwrap();
         assert_eq!(pool.run(|| 6 * 7).await, Some(42));
         let panicked: Option<()> = pool.run(|| panic!("on purpose")).await;
         assert_eq!(panicked, None);
@@ -82,7 +90,7 @@ mod tests {
     #[cfg(target_os = "linux")]
     #[tokio::test]
     async fn solver_threads_run_at_lower_priority() {
-        let pool = SolverPool::new(1).unwrap();
+        let pool = SolverPool::new(1, None).unwrap();
         // SAFETY: reads the calling thread's nice value.
         let nice = pool
             .run(|| unsafe { libc::getpriority(libc::PRIO_PROCESS, 0) })

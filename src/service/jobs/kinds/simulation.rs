@@ -7,7 +7,9 @@ use std::sync::Arc;
 use crate::service::http::request::SimulationRequest;
 use crate::service::jobs::queue::Claim;
 use crate::service::jobs::worker::{FieldError, Outcome, Shared};
-use crate::sim::{ExcitationField, HistoryRequest, Simulation, SolverOptions, TimeHistory};
+use crate::sim::{
+    solve_all, ExcitationField, HistoryRequest, Scenario, Simulation, SolverOptions, TimeHistory,
+};
 
 /// Steps between two looks at the stop flag: a few milliseconds of work.
 const STEPS_PER_CHECK: usize = 2000;
@@ -38,6 +40,14 @@ pub(crate) async fn run(shared: &Arc<Shared>, claim: &Claim, stop: &Arc<AtomicBo
         Ok(s) => s,
         Err(e) => return Outcome::Retry(format!("store: {e}")),
     };
+    if history.is_none() {
+        let todo: Vec<(usize, Scenario)> = scenarios
+            .into_iter()
+            .enumerate()
+            .filter(|(i, _)| claim.runs.contains(i) && !stored.contains(&(*i as i64)))
+            .collect();
+        return run_summaries(shared, id, field, todo, options, stop).await;
+    }
     for (index, scenario) in scenarios.into_iter().enumerate() {
         if !claim.runs.contains(&index) || stored.contains(&(index as i64)) {
             continue;
@@ -66,6 +76,62 @@ pub(crate) async fn run(shared: &Arc<Shared>, claim: &Claim, stop: &Arc<AtomicBo
                 ))
             }
         }
+    }
+    Outcome::Done
+}
+
+/// Runs that keep no time histories, all at once on the solver threads (the batch solver
+/// where the pool has one), each stored as it ends.
+async fn run_summaries(
+    shared: &Arc<Shared>,
+    id: &str,
+    field: Arc<ExcitationField>,
+    todo: Vec<(usize, Scenario)>,
+    options: SolverOptions,
+    stop: &Arc<AtomicBool>,
+) -> Outcome {
+    let (tx, mut rx) = tokio::sync::mpsc::unbounded_channel::<(usize, Result<String, String>)>();
+    let level = shared.solver.simd();
+    let compute = {
+        let stop = stop.clone();
+        shared.solver.run(move || {
+            let runs: Vec<(usize, &ExcitationField, &Scenario)> =
+                todo.iter().map(|(i, s)| (*i, field.as_ref(), s)).collect();
+            solve_all(&runs, &options, level, &stop, &|i, result| {
+                let text = result
+                    .map_err(|e| e.to_string())
+                    .and_then(|s| serde_json::to_string(&s).map_err(|e| e.to_string()));
+                let _ = tx.send((i, text));
+            });
+        })
+    };
+    // One failed run (or a failed write) fails the job: the stop flag ends the others.
+    let store = async {
+        while let Some((index, text)) = rx.recv().await {
+            let outcome = match text {
+                Ok(summary) => match shared.store.put_run(id, index, &summary, None).await {
+                    Ok(()) => {
+                        let _ = shared.changes.send(id.to_owned());
+                        continue;
+                    }
+                    Err(e) => Outcome::Retry(format!("storing run {index}: {e}")),
+                },
+                Err(e) => Outcome::Failed(format!("run {index}: {e}")),
+            };
+            stop.store(true, Ordering::SeqCst);
+            return Some(outcome);
+        }
+        None
+    };
+    let (computed, stored) = tokio::join!(compute, store);
+    if let Some(outcome) = stored {
+        return outcome;
+    }
+    if computed.is_none() {
+        return Outcome::Failed("a run panicked (a bug: the log has the cause)".to_owned());
+    }
+    if stop.load(Ordering::SeqCst) {
+        return Outcome::Stopped;
     }
     Outcome::Done
 }

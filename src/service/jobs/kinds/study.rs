@@ -46,18 +46,14 @@ pub(crate) async fn run(shared: &Arc<Shared>, claim: &Claim, stop: &Arc<AtomicBo
     let (tx, mut rx) = tokio::sync::mpsc::unbounded_channel::<(usize, String)>();
     let failure: Arc<Mutex<Option<String>>> = Arc::default();
     let options = request.solver.unwrap_or_default();
+    let level = shared.solver.simd();
     let compute = {
         let (runs, fields, stop, failure) =
             (runs.clone(), fields.clone(), stop.clone(), failure.clone());
         shared.solver.run(move || {
             let refs: Vec<&ExcitationField> = fields.iter().map(|f| f.as_ref()).collect();
-            study::run_all(
-                &refs,
-                &runs,
-                &todo,
-                &options,
-                &stop,
-                &|i, result| match result {
+            study::run_all(&refs, &runs, &todo, &options, level, &stop, &|i, result| {
+                match result {
                     Ok(summary) => {
                         let text = serde_json::to_string(&summary).unwrap_or_default();
                         let _ = tx.send((i, text));
@@ -68,8 +64,8 @@ pub(crate) async fn run(shared: &Arc<Shared>, claim: &Claim, stop: &Arc<AtomicBo
                         f.get_or_insert_with(|| format!("run {i}: {e}"));
                         stop.store(true, Ordering::SeqCst);
                     }
-                },
-            );
+                }
+            });
         })
     };
     // Store results as they come, in batches; the channel closes when the runs end.
