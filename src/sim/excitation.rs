@@ -257,13 +257,13 @@ impl GroundMotion {
 
 /// The Lagrange triple used on one interval `[x_i, x_{i+1}]` between deck nodes.
 #[derive(Debug, Clone)]
-struct DeckInterval {
+pub(crate) struct DeckInterval {
     /// Index of the first node of the triple (`i - 1` or `i`).
-    first_node: usize,
+    pub(crate) first_node: usize,
     /// Chainages of the three nodes, m, copied here so one cache line serves a call.
-    chainage_m: [f64; 3],
+    pub(crate) chainage_m: [f64; 3],
     /// Denominators of the three Lagrange weights, m^2: `prod_{b != a} (x_a - x_b)`.
-    denominator_m2: [f64; 3],
+    pub(crate) denominator_m2: [f64; 3],
 }
 
 impl DeckInterval {
@@ -584,10 +584,23 @@ impl DeckResponse {
     #[inline]
     fn sample_in_interval(&self, x_m: f64, interval: usize, k: usize, fraction: f64) -> [f64; 4] {
         let triple = &self.intervals[interval];
-        let weights = triple.weights(x_m);
+        self.weighted(triple.first_node, triple.weights(x_m), k, fraction)
+    }
+
+    /// The three nodes from `first_node` with their Lagrange weights, at step `k` and
+    /// `fraction` of the next: the part of [`DeckResponse::sample_in_interval`] after the
+    /// weights (the batch solver computes those on lanes).
+    #[inline]
+    pub(crate) fn weighted(
+        &self,
+        first_node: usize,
+        weights: [f64; 3],
+        k: usize,
+        fraction: f64,
+    ) -> [f64; 4] {
         let n_nodes = self.chainage_m.len();
         let at_step = |step: usize| {
-            let first = step * n_nodes + triple.first_node;
+            let first = step * n_nodes + first_node;
             let nodes = &self.accel_m_s2[first..first + 3];
             let mut accel = [0.0; 4];
             for (node, weight) in nodes.iter().zip(weights) {
@@ -601,13 +614,23 @@ impl DeckResponse {
     }
 }
 
+/// Where a point is, for [`ExcitationField::place`].
+pub(crate) enum Place<'a> {
+    /// No known position (NaN): no excitation.
+    AtRest,
+    /// Off the deck: the ground motion.
+    Ground,
+    /// On the deck, in this interval's Lagrange triple.
+    Deck(&'a DeckInterval),
+}
+
 /// One time of an [`ExcitationField`]: the ground's acceleration then and where the
 /// time falls in the deck record.
 #[derive(Debug, Clone, Copy)]
 pub struct FieldTime {
     /// The time [s].
     pub t_s: f64,
-    ground: [f64; 4],
+    pub(crate) ground: [f64; 4],
     deck: Option<(usize, f64)>,
 }
 
@@ -694,6 +717,37 @@ impl ExcitationField {
             t_s,
             ground: [gx, gy, gz, 0.0],
             deck: self.deck.as_ref().and_then(|deck| deck.time_bracket(t_s)),
+        }
+    }
+
+    /// Where chainage `x_m` is, for the batch solver: at rest (NaN), on the ground, or on
+    /// the deck in an interval (`hint` updated as [`ExcitationField::sample_points_at`]
+    /// does); what `sample_points_at` decides before it weighs the nodes.
+    #[inline]
+    pub(crate) fn place(&self, x_m: f64, hint: &mut usize) -> Place<'_> {
+        match &self.deck {
+            None => Place::Ground,
+            Some(_) if x_m.is_nan() => Place::AtRest,
+            Some(deck) if x_m >= deck.start_m() && x_m <= deck.end_m() => {
+                *hint = deck.interval_of(x_m, *hint);
+                Place::Deck(&deck.intervals[*hint])
+            }
+            _ => Place::Ground,
+        }
+    }
+
+    /// The deck's value at `at` for nodes from `first_node` weighted by `weights` (the
+    /// Lagrange weights of a [`Place::Deck`] point), as `sample_points_at` gives it.
+    #[inline]
+    pub(crate) fn deck_weighted(
+        &self,
+        at: &FieldTime,
+        first_node: usize,
+        weights: [f64; 3],
+    ) -> [f64; 4] {
+        match (&self.deck, at.deck) {
+            (Some(deck), Some((k, fraction))) => deck.weighted(first_node, weights, k, fraction),
+            _ => [0.0; 4],
         }
     }
 

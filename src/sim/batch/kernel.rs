@@ -12,7 +12,7 @@ use pulp::Simd;
 use super::lanes::{F, M};
 use super::math::sin_cos;
 use super::tyre::LaneTyre;
-use crate::sim::excitation::ExcitationField;
+use crate::sim::excitation::{ExcitationField, FieldTime, Place};
 use crate::sim::model::{Constants, Simulation, AXLE_OF};
 use crate::sim::output::Peak;
 
@@ -64,6 +64,28 @@ impl<'a> Class<'a> {
             deck_span_m: first.field.deck().map(|d| (d.start_m(), d.end_m())),
         }
     }
+}
+
+/// The most lanes of any level (AVX-512: two registers of 8).
+const MAX_LANES: usize = 16;
+
+/// Element `k` of each lane's triple, as lanes.
+#[inline(always)]
+fn column<S: Simd>(s: S, table: &[[f64; 3]; MAX_LANES], k: usize) -> F<S> {
+    let mut buffer = [0.0; MAX_LANES];
+    for (b, row) in buffer.iter_mut().zip(table) {
+        *b = row[k];
+    }
+    F::load(s, &buffer[..F::<S>::LANES])
+}
+
+/// Where a sampled point is (see `ExcitationField::place`), without the borrow.
+#[derive(Clone, Copy)]
+enum PointPlace {
+    AtRest,
+    Ground,
+    /// On the deck, the triple from this node.
+    Deck(usize),
 }
 
 /// A running maximum of |value| and when it occurred.
@@ -177,6 +199,9 @@ pub(super) struct Lanes<S: Simd> {
     wheel_speed_m_s: [F<S>; 4],
     free_rolling: F<S>,
     deck_intervals: Vec<[usize; 3]>,
+    /// Scratch of the sampling, per lane: the time and where each point is.
+    times: Vec<Option<FieldTime>>,
+    places: Vec<[PointPlace; 3]>,
     // Tally.
     lateral_window: LanePeak<S>,
     lateral: LanePeak<S>,
@@ -234,6 +259,8 @@ impl<S: Simd> Lanes<S> {
             wheel_speed_m_s: [z; 4],
             free_rolling: z,
             deck_intervals: vec![[usize::MAX; 3]; F::<S>::LANES],
+            times: vec![None; F::<S>::LANES],
+            places: vec![[PointPlace::AtRest; 3]; F::<S>::LANES],
             lateral_window: peak,
             lateral: peak,
             longitudinal: peak,
@@ -388,33 +415,7 @@ impl<S: Simd> Lanes<S> {
         let x_cg = self.origin_chainage_m + sign * along_pred;
         let x_front = x_cg + sign * k.cg_to_front_m * cos_h;
         let x_rear = x_cg - sign * k.cg_to_rear_m * cos_h;
-        let mut cg = [zero; 3];
-        let mut axle_z = [zero; 4];
-        // Lanes mostly step to one time: its place in the records is found once.
-        let mut at = None::<crate::sim::excitation::FieldTime>;
-        for (i, &on) in active.iter().enumerate() {
-            if !on {
-                continue;
-            }
-            let t = t_next.lane(i);
-            let at = match at {
-                Some(a) if a.t_s == t => a,
-                _ => *at.insert(c.field.at_time(t)),
-            };
-            let [p_cg, p_front, p_rear] = c.field.sample_points_at(
-                &at,
-                [x_cg.lane(i), x_front.lane(i), x_rear.lane(i)],
-                &mut self.deck_intervals[i],
-            );
-            let scale = self.excitation_scale.lane(i);
-            for d in 0..3 {
-                cg[d].set_lane(i, p_cg[d] * scale);
-            }
-            axle_z[0].set_lane(i, p_front[2] * scale);
-            axle_z[1].set_lane(i, p_front[3] * scale);
-            axle_z[2].set_lane(i, p_rear[2] * scale);
-            axle_z[3].set_lane(i, p_rear[3] * scale);
-        }
+        let (cg, axle_z) = self.sample(c, [x_cg, x_front, x_rear], t_next, active);
         let felt = cg;
         let z_wheel = self.wheel_vertical_accel(k, axle_z);
         let road_lane = [sign * felt[0], sign * felt[1]];
@@ -764,6 +765,114 @@ impl<S: Simd> Lanes<S> {
         }
         let left = flag(self.started_on_deck).and(on_deck.not());
         self.left_deck_at_s.mark(left, t);
+    }
+
+    /// The excitation at the centre of gravity (X, Y, Z) and at the axles (Z and the
+    /// torsion, front then rear), scaled: `ExcitationField::sample_points_at` for each
+    /// lane, with the Lagrange weights of the deck points computed on the lanes (the same
+    /// expressions, so the same bits) and the rest lane by lane.
+    #[allow(clippy::needless_range_loop)]
+    #[inline(always)]
+    fn sample(
+        &mut self,
+        c: &Class<'_>,
+        x: [F<S>; 3],
+        t_next: F<S>,
+        active: &[bool],
+    ) -> ([F<S>; 3], [F<S>; 4]) {
+        let s = self.s;
+        let n = F::<S>::LANES;
+        // Lane values are gathered in buffers and loaded once (see `F::load`). The triples
+        // of the points on the deck; harmless values elsewhere.
+        let mut nodes = [[[0.0, 1.0, 2.0]; MAX_LANES]; 3];
+        let mut denominators = [[[1.0; 3]; MAX_LANES]; 3];
+        let mut at = None::<FieldTime>;
+        for (i, &on) in active.iter().enumerate() {
+            if !on {
+                continue;
+            }
+            // Lanes mostly step to one time: its place in the records is found once.
+            let t = t_next.lane(i);
+            let now = match at {
+                Some(a) if a.t_s == t => a,
+                _ => *at.insert(c.field.at_time(t)),
+            };
+            self.times[i] = Some(now);
+            for p in 0..3 {
+                let hint = &mut self.deck_intervals[i][p];
+                self.places[i][p] = match c.field.place(x[p].lane(i), hint) {
+                    Place::AtRest => PointPlace::AtRest,
+                    Place::Ground => PointPlace::Ground,
+                    Place::Deck(interval) => {
+                        nodes[p][i] = interval.chainage_m;
+                        denominators[p][i] = interval.denominator_m2;
+                        PointPlace::Deck(interval.first_node)
+                    }
+                };
+            }
+        }
+        let mut weights = [[[0.0; MAX_LANES]; 3]; 3];
+        for p in 0..3 {
+            let (xa, xb, xc) = (
+                column(s, &nodes[p], 0),
+                column(s, &nodes[p], 1),
+                column(s, &nodes[p], 2),
+            );
+            let (da, db, dc) = (
+                column(s, &denominators[p], 0),
+                column(s, &denominators[p], 1),
+                column(s, &denominators[p], 2),
+            );
+            let xp = x[p];
+            let w = [
+                (xp - xb) * (xp - xc) / da,
+                (xp - xa) * (xp - xc) / db,
+                (xp - xa) * (xp - xb) / dc,
+            ];
+            for k in 0..3 {
+                weights[p][k][..n].copy_from_slice(w[k].lanes());
+            }
+        }
+        let mut cg = [[0.0; MAX_LANES]; 3];
+        let mut axle_z = [[0.0; MAX_LANES]; 4];
+        for (i, &on) in active.iter().enumerate() {
+            let Some(now) = self.times[i].filter(|_| on) else {
+                continue;
+            };
+            let scale = self.excitation_scale.lane(i);
+            let mut value = [[0.0; 4]; 3];
+            for p in 0..3 {
+                value[p] = match self.places[i][p] {
+                    PointPlace::AtRest => [0.0; 4],
+                    PointPlace::Ground => now.ground,
+                    PointPlace::Deck(first_node) => c.field.deck_weighted(
+                        &now,
+                        first_node,
+                        [weights[p][0][i], weights[p][1][i], weights[p][2][i]],
+                    ),
+                };
+            }
+            let [p_cg, p_front, p_rear] = value;
+            for d in 0..3 {
+                cg[d][i] = p_cg[d] * scale;
+            }
+            axle_z[0][i] = p_front[2] * scale;
+            axle_z[1][i] = p_front[3] * scale;
+            axle_z[2][i] = p_rear[2] * scale;
+            axle_z[3][i] = p_rear[3] * scale;
+        }
+        let cg = [
+            F::load(s, &cg[0][..n]),
+            F::load(s, &cg[1][..n]),
+            F::load(s, &cg[2][..n]),
+        ];
+        let axle_z = [
+            F::load(s, &axle_z[0][..n]),
+            F::load(s, &axle_z[1][..n]),
+            F::load(s, &axle_z[2][..n]),
+            F::load(s, &axle_z[3][..n]),
+        ];
+        (cg, axle_z)
     }
 
     /// Vertical road acceleration under each wheel: axle translation plus torsion times

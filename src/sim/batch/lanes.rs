@@ -42,8 +42,9 @@ impl<S: Simd> F<S> {
         F { s, v: [v, v] }
     }
 
-    /// Lanes from a slice of exactly [`F::LANES`] values.
-    #[cfg(test)]
+    /// Lanes from a slice of exactly [`F::LANES`] values. Filling a buffer and loading it
+    /// once is much cheaper than writing lanes one by one ([`F::set_lane`]): a narrow
+    /// store followed by a wide load of the same bytes stalls the pipeline.
     #[inline(always)]
     pub(crate) fn load(s: S, lanes: &[f64]) -> Self {
         let (lo, hi) = lanes.split_at(S::F64_LANES);
