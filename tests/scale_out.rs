@@ -19,7 +19,10 @@ use quakedrive::sim::{simulate, Origin, Preset, Scenario, SolverOptions, Vehicle
 use reqwest::blocking::Client;
 use serde_json::{json, Value};
 
-/// Leases short enough that a killed worker's shards move on within seconds.
+/// Leases short enough that a killed worker's shards move on within seconds. The scalar
+/// solver, with [`study_500`]'s whole runs: shards long enough (a third of a second for 100
+/// runs) that the kills and cancellations below land while they run; the batch solver is
+/// 4-6 times faster (the service tests run it on both engines).
 const WORKER: &[&str] = &[
     "--role",
     "worker",
@@ -29,6 +32,8 @@ const WORKER: &[&str] = &[
     "2",
     "--poll-s",
     "0.2",
+    "--simd",
+    "off",
 ];
 
 /// An API process cutting studies into shards of 20 runs.
@@ -44,6 +49,7 @@ fn study_500() -> Value {
             "origins": {"chainages_m": [0, 10, 20, 30, 40, 50, 60, 70, 80, 90]},
         }],
         "duration_s": 12,
+        "measures": "whole_run",
     })
 }
 
@@ -172,9 +178,9 @@ fn one_api_and_three_workers_complete_a_500_run_study_through_a_worker_kill() {
     let Some(db) = Db::new(Backend::Postgres) else {
         return;
     };
-    // Shards of 100 runs (about a second each): the shard whose holder is found by the
-    // query below is still running when the kill lands (20-run shards could end in
-    // between, and then nothing was killed mid-shard).
+    // Shards of 100 whole runs on the scalar solver (about a third of a second each): the
+    // shard whose holder is found by the query below is most likely still running when
+    // the kill lands. Whether it was is read back after the kill, not assumed.
     let api = Server::start(&db, &["--role", "api", "--shard-runs", "100"]);
     let mut workers: Vec<Option<Server>> =
         (0..3).map(|_| Some(Server::start(&db, WORKER))).collect();
@@ -192,27 +198,46 @@ fn one_api_and_three_workers_complete_a_500_run_study_through_a_worker_kill() {
          WHERE s.job_id = $1 AND s.state = 'running' ORDER BY s.id",
         &id,
     );
-    let (pid, shard) = *holders.first().expect("a worker holds a shard mid-study");
+    let (pid, _) = *holders.first().expect("a worker holds a shard mid-study");
     let victim = workers
         .iter_mut()
         .find(|w| w.as_ref().is_some_and(|w| i64::from(w.child.id()) == pid))
         .expect("the holder is one of the test's workers");
     victim.take().unwrap().kill();
+    // What the worker held when it died: the shard found above, or the next one if it
+    // finished that one in between, or none if it died between two.
+    let interrupted: Vec<(i64,)> = query(
+        &db,
+        &format!(
+            "SELECT s.id FROM shards s JOIN workers w ON w.id = s.worker_id
+             WHERE s.job_id = $1 AND s.state = 'running' AND w.pid = {pid}"
+        ),
+        &id,
+    );
 
     wait_in_db(&db, &id, "succeeded", Duration::from_secs(120));
     let runs = assert_every_run_once(&c, &api, &db, &id, 5);
-    // The killed worker's shard was started again and finished by another worker.
-    let (attempts, state, by) = query::<(i64, String, String)>(
-        &db,
-        "SELECT attempts, state, worker_id FROM shards WHERE id = CAST($1 AS BIGINT)",
-        &shard.to_string(),
-    )[0]
-    .clone();
-    assert_eq!((attempts, state.as_str()), (2, "done"));
-    assert!(
-        !by.contains(&format!(":{pid}:")),
-        "{by} is not the killed worker"
-    );
+    // The killed worker's shard was started again and finished by another worker, and
+    // its lease expiry shows in the attempts. (A worker killed in the few milliseconds
+    // between two shards interrupted nothing: the rest still holds.)
+    match interrupted.first() {
+        Some(&(shard,)) => {
+            let (attempts, state, by) = query::<(i64, String, String)>(
+                &db,
+                "SELECT attempts, state, worker_id FROM shards WHERE id = CAST($1 AS BIGINT)",
+                &shard.to_string(),
+            )[0]
+            .clone();
+            assert_eq!((attempts, state.as_str()), (2, "done"));
+            assert!(
+                !by.contains(&format!(":{pid}:")),
+                "{by} is not the killed worker"
+            );
+            let study = get_json(&c, &api, format!("/v1/studies/{id}"));
+            assert_eq!(study["attempts"], 2, "{study}");
+        }
+        None => eprintln!("the killed worker was between two shards: nothing to restart"),
+    }
     // The work was shared: every live worker finished shards.
     let finishers: Vec<(String,)> = query(
         &db,
@@ -223,9 +248,6 @@ fn one_api_and_three_workers_complete_a_500_run_study_through_a_worker_kill() {
     for run in [&runs[0], &runs[257], &runs[499]] {
         assert_run_matches_library(run);
     }
-    // The killed worker's lease expiry shows in the attempts, and nothing failed.
-    let study = get_json(&c, &api, format!("/v1/studies/{id}"));
-    assert_eq!(study["attempts"], 2, "{study}");
 }
 
 #[test]

@@ -1831,15 +1831,16 @@ fn the_readme_tour_works_with_a_key_an_at2_record_and_opensees_output(backend: B
 /// resume with the runs not stored, and every run is stored exactly once.
 fn a_sharded_study_survives_a_crash_with_every_run_once(backend: Backend) {
     let Some(db) = Db::new(backend) else { return };
-    // Two long shards: the kill after 60 stored runs surely lands inside one.
-    let args = ["--shard-runs", "250", "--lease-s", "2"];
+    // Two long shards (whole runs on the scalar solver: about a second each): the kill
+    // after 60 stored runs surely lands inside one.
+    let args = ["--shard-runs", "250", "--lease-s", "2", "--simd", "off"];
     let s = Server::start(&db, &args);
     let c = client();
     let body = json!({"fields": ["example"], "sweeps": [{
         "vehicles": ["car", "bus"],
         "speeds_m_s": {"from": 0, "to": 24, "step": 1},
         "origins": {"chainages_m": [0, 10, 20, 30, 40, 50, 60, 70, 80, 90]},
-    }], "duration_s": 12});
+    }], "duration_s": 12, "measures": "whole_run"});
     let r = c.post(s.url("/v1/studies")).json(&body).send().unwrap();
     assert_eq!(r.status().as_u16(), 202);
     let id = r.json::<Value>().unwrap()["id"]
@@ -2474,7 +2475,8 @@ fn studies_scale_to_target_pgas_fit_fragility_and_cancel(backend: Backend) {
     }
 
     // A long study stops within a second of the cancel; its finished runs stay readable.
-    let long = json!({"sweeps": [{"vehicles": ["bus", "truck"], "speeds_m_s": {"from": 0.0, "to": 30.0, "step": 0.1}}]});
+    // (1 202 whole runs: about a second of the batch solver on two cores.)
+    let long = json!({"measures": "whole_run", "sweeps": [{"vehicles": ["bus", "truck"], "speeds_m_s": {"from": 0.0, "to": 30.0, "step": 0.05}}]});
     let job: Value = c
         .post(s.url("/v1/studies"))
         .json(&long)
@@ -2505,7 +2507,7 @@ fn studies_scale_to_target_pgas_fit_fragility_and_cancel(backend: Backend) {
         asked.elapsed()
     );
     let done = stopped["runs_done"].as_i64().unwrap();
-    assert!((10..602).contains(&done), "{stopped}");
+    assert!((10..1202).contains(&done), "{stopped}");
     let page = get_json(&c, &s, format!("/v1/studies/{id}/runs?limit=5000"));
     assert_eq!(page["runs"].as_array().unwrap().len() as i64, done);
 }
