@@ -2,8 +2,10 @@
 //! same vehicle parameters and time step), state as structure of arrays.
 //!
 //! Every expression is the scalar step's, in the same order of operations, so that the
-//! only differences are the transcendental functions (1-2 ulp from libm, see `math`) and
-//! the 3x3 solve (one reciprocal of the determinant instead of nine divisions). The
+//! only differences are roundings: the transcendental functions (1-2 ulp from libm, see
+//! `math`), reciprocals where the scalar step divides by a constant of the class or by a
+//! wheel's `sqrt(vx^2 + v_low^2)`, one division in the Magic Formula's slope (`tyre`),
+//! and the 3x3 solve (one reciprocal of the determinant instead of nine divisions). The
 //! branches of the scalar step become selects: a lifted wheel's forces, the free-rolling
 //! vehicle, the braking driver, the steering stop, the degenerate solve.
 
