@@ -354,3 +354,28 @@ fn shutdown_signal() -> std::io::Result<impl std::future::Future<Output = ()>> {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::simd_choice;
+    use crate::sim::SimdLevel;
+
+    #[test]
+    fn the_simd_choice_is_the_cpus_or_a_clear_error() {
+        assert_eq!(simd_choice("auto"), Ok(SimdLevel::best()));
+        assert_eq!(simd_choice("off"), Ok(None));
+        for level in SimdLevel::available() {
+            assert_eq!(simd_choice(level.name()), Ok(Some(level)));
+        }
+        let unknown = simd_choice("sse9").unwrap_err();
+        assert!(
+            unknown.contains("--simd") && unknown.contains("avx512") && unknown.contains("off")
+        );
+        for lacking in [SimdLevel::Avx2, SimdLevel::Avx512, SimdLevel::Neon] {
+            if !SimdLevel::available().contains(&lacking) {
+                let e = simd_choice(lacking.name()).unwrap_err();
+                assert!(e.contains("does not have it"), "{e}");
+            }
+        }
+    }
+}
