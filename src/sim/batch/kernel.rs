@@ -393,6 +393,7 @@ impl<S: Simd> Lanes<S> {
     fn on_deck(&self, c: &Class<'_>, x: F<S>) -> M<S> {
         match c.deck_span_m {
             Some((start, end)) => x.ge(x.k(start)).and(x.le(x.k(end))),
+            // A road: no chainage is below minus infinity, so no lane is on a deck.
             None => x.lt(x.k(f64::NEG_INFINITY)),
         }
     }

@@ -186,8 +186,8 @@ impl WithSimd for ClassRuns<'_, '_> {
         let mut active: Vec<bool> = slots.iter().map(Option::is_some).collect();
         let mut since_check = 0;
         loop {
-            if lanes.done().any() {
-                let done = lanes.done();
+            let done = lanes.done();
+            if done.any() {
                 for i in 0..n {
                     if !done.lane(i) {
                         continue;
