@@ -11,6 +11,7 @@ pub mod example;
 pub mod input;
 pub mod measures;
 pub mod modal;
+pub mod operations;
 pub mod plot;
 mod rng;
 pub mod service;

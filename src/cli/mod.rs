@@ -86,6 +86,63 @@ struct ServeArgs {
     log_json: bool,
     #[command(flatten)]
     scale_out: ScaleOutArgs,
+    #[command(flatten)]
+    webhooks: WebhookArgs,
+}
+
+/// How webhooks are delivered (docs/operations.md).
+#[derive(Debug, clap::Args)]
+struct WebhookArgs {
+    /// A private or loopback network deliveries may reach, e.g. `10.20.0.0/16` (repeat
+    /// for more). Without, only public addresses are: a subscription must not make the
+    /// server reach what only it can (SSRF).
+    #[arg(
+        long = "webhook-allow-cidr",
+        env = "QUAKEDRIVE_WEBHOOK_ALLOW_CIDRS",
+        value_delimiter = ','
+    )]
+    webhook_allow_cidrs: Vec<String>,
+    /// Waits between the attempts of a failed delivery (after the last, it fails).
+    #[arg(
+        long,
+        env = "QUAKEDRIVE_WEBHOOK_RETRY_SCHEDULE",
+        default_value = "5s,5m,30m,2h,5h,10h,10h"
+    )]
+    webhook_retry_schedule: String,
+    /// Seconds a receiver has to answer a delivery.
+    #[arg(long, env = "QUAKEDRIVE_WEBHOOK_TIMEOUT_S", default_value_t = 30.0)]
+    webhook_timeout_s: f64,
+}
+
+impl WebhookArgs {
+    fn settings(&self) -> Result<crate::service::webhooks::WebhookSettings, String> {
+        use crate::service::webhooks::WebhookSettings;
+        let allow = self
+            .webhook_allow_cidrs
+            .iter()
+            .filter(|c| !c.trim().is_empty())
+            .map(|c| {
+                c.trim().parse::<ipnet::IpNet>().map_err(|e| {
+                    format!("--webhook-allow-cidr `{c}`: {e} (give a network such as 10.0.0.0/8 or 127.0.0.1/32)")
+                })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        if !(self.webhook_timeout_s.is_finite()
+            && self.webhook_timeout_s > 0.0
+            && self.webhook_timeout_s <= 300.0)
+        {
+            return Err(format!(
+                "--webhook-timeout-s {}: give 0 to 300 s",
+                self.webhook_timeout_s
+            ));
+        }
+        Ok(WebhookSettings {
+            retry_schedule: WebhookSettings::parse_schedule(&self.webhook_retry_schedule)?,
+            timeout: std::time::Duration::from_secs_f64(self.webhook_timeout_s),
+            addresses: crate::service::webhooks::ssrf::AddressPolicy { allow },
+            ..WebhookSettings::default()
+        })
+    }
 }
 
 /// How processes share the work (docs/deploy.md).
@@ -718,6 +775,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 shutdown_grace_s,
                 log_json,
                 scale_out,
+                webhooks,
             } = args;
             let filter = tracing_subscriber::EnvFilter::try_from_default_env()
                 .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
@@ -752,6 +810,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 poll_s: scale_out.poll_s,
                 db_max_connections: scale_out.db_max_connections,
                 simd: crate::service::simd_choice(&scale_out.simd)?,
+                webhooks: webhooks.settings()?,
             };
             let runtime = tokio::runtime::Runtime::new().map_err(|e| e.to_string())?;
             runtime.block_on(crate::service::run(settings))

@@ -14,6 +14,7 @@ pub mod http;
 pub mod jobs;
 pub mod metrics;
 pub mod store;
+pub mod webhooks;
 
 // The paths other crates (tests, benches) and the CLI use.
 pub use http::{api, auth, error, keys, openapi, request};
@@ -96,6 +97,8 @@ pub struct Settings {
     pub db_max_connections: Option<u32>,
     /// Instruction set of the batch solver (`None`: the scalar solver for every run).
     pub simd: Option<crate::sim::SimdLevel>,
+    /// How webhooks are delivered.
+    pub webhooks: webhooks::WebhookSettings,
 }
 
 /// The batch solver's instruction set from `--simd`: `auto` is the widest this CPU has;
@@ -191,6 +194,8 @@ pub async fn run(settings: Settings) -> Result<(), String> {
         identity,
         running: worker::Running::default(),
         studies: jobs::kinds::study::StudyCache::default(),
+        webhooks: settings.webhooks.clone(),
+        webhook_wake: Notify::new(),
     });
     if runs_jobs {
         shared
@@ -229,6 +234,8 @@ pub async fn run(settings: Settings) -> Result<(), String> {
         })
         .collect();
     let heartbeat = runs_jobs.then(|| tokio::spawn(worker::heartbeat(shared.clone())));
+    let deliveries =
+        runs_jobs.then(|| tokio::spawn(webhooks::deliver::run(shared.clone(), draining.clone())));
     let listener = tokio::net::TcpListener::bind(settings.listen)
         .await
         .map_err(|e| format!("cannot listen on {}: {e}", settings.listen))?;
@@ -270,6 +277,10 @@ pub async fn run(settings: Settings) -> Result<(), String> {
         let _ = interrupt_tx.send(true);
         shared.running.stop_all();
         all_workers.await;
+    }
+    if let Some(deliveries) = deliveries {
+        // An attempt cut off here is claimed again when its lease runs out.
+        let _ = tokio::time::timeout(std::time::Duration::from_secs(2), deliveries).await;
     }
     if let Some(heartbeat) = heartbeat {
         heartbeat.abort();

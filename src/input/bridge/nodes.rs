@@ -142,6 +142,44 @@ pub fn read_node_table(text: &str, file: &str) -> Result<Vec<DeckNode>, InputErr
     Ok(nodes.into_iter().map(|(n, _)| n).collect())
 }
 
+/// The named supports of a node table already read by [`read_node_table`]: its
+/// `support` column's non-empty entries, as (support name, chainage) by increasing
+/// chainage. None when the table has no such column.
+pub fn read_supports(text: &str, nodes: &[DeckNode]) -> Option<Vec<(String, f64)>> {
+    let mut lines = super::Lines::new(text).filter(|(_, l)| {
+        let t = l.trim();
+        !t.is_empty() && !t.starts_with('#')
+    });
+    let (_, header) = lines.next()?;
+    let delimiter = guess_delimiter(header);
+    let names: Vec<String> = split_fields(header, delimiter)
+        .ok()?
+        .iter()
+        .map(|f| f.trim().to_ascii_lowercase())
+        .collect();
+    let support_col = names.iter().position(|n| n == "support")?;
+    let id_col = ID_NAMES
+        .iter()
+        .find_map(|w| names.iter().position(|n| n == w))?;
+    let chainage: std::collections::HashMap<String, f64> = nodes
+        .iter()
+        .map(|n| (canonical_id(&n.id), n.chainage_m))
+        .collect();
+    let mut out: Vec<(String, f64)> = lines
+        .filter_map(|(_, line)| {
+            let fields = split_fields(line, delimiter).ok()?;
+            let name = fields.get(support_col)?.trim();
+            let id = fields.get(id_col)?.trim();
+            if name.is_empty() {
+                return None;
+            }
+            Some((name.to_owned(), *chainage.get(&canonical_id(id))?))
+        })
+        .collect();
+    out.sort_by(|a, b| a.1.total_cmp(&b.1));
+    Some(out)
+}
+
 /// Writes a node table that [`read_node_table`] reads: `node,chainage_m` lines.
 pub fn write_node_table(nodes: &[DeckNode]) -> String {
     std::iter::once("node,chainage_m\n".to_owned())

@@ -14,7 +14,8 @@ use super::error::ApiError;
 use super::openapi::ApiDoc;
 use super::state::ApiState;
 use super::{
-    bridge_models, bridges, jobs, keys, operations, runs, simulations, studies, uploads, vehicles,
+    bridge_models, bridges, events, in_service, jobs, keys, operations, runs, simulations, stream,
+    studies, uploads, vehicles, webhooks,
 };
 
 /// Sheds what a concurrency limit refuses: 503 with `Retry-After` and a problem
@@ -112,6 +113,34 @@ fn json_routes() -> OpenApiRouter<ApiState> {
         .routes(routes!(studies::study_fragility))
         .routes(routes!(studies::study_ranking))
         .routes(routes!(studies::study_plot))
+        .routes(routes!(in_service::list_in_service))
+        .routes(routes!(
+            in_service::put_service,
+            in_service::get_service,
+            in_service::delete_service
+        ))
+        .routes(routes!(in_service::put_traffic, in_service::get_traffic))
+        .routes(routes!(in_service::bridge_status))
+        .routes(routes!(events::get_event))
+        .routes(routes!(events::get_event_bridge))
+        .routes(routes!(
+            events::get_policy,
+            events::put_policy,
+            events::delete_policy
+        ))
+        .routes(routes!(stream::stream))
+        .routes(routes!(stream::create_token))
+        .routes(routes!(
+            webhooks::create_subscription,
+            webhooks::list_subscriptions
+        ))
+        .routes(routes!(
+            webhooks::get_subscription,
+            webhooks::delete_subscription
+        ))
+        .routes(routes!(webhooks::rotate_secret))
+        .routes(routes!(webhooks::list_deliveries))
+        .routes(routes!(webhooks::redeliver))
 }
 
 /// The upload routes: records and deck responses, as large as the upload limit.
@@ -122,6 +151,8 @@ fn upload_routes() -> OpenApiRouter<ApiState> {
         .routes(routes!(uploads::upload_bridge_response))
         .routes(routes!(bridge_models::create_bridge_model))
         .routes(routes!(bridge_models::create_bridge_model_files))
+        // Events take their record as an upload; the list shares the path.
+        .routes(routes!(events::post_event, jobs::list_events))
 }
 
 /// Every route with its documentation (no state or limits yet).
@@ -360,7 +391,7 @@ fn cors(origins: &[axum::http::HeaderValue]) -> tower_http::cors::CorsLayer {
     use axum::http::Method;
     tower_http::cors::CorsLayer::new()
         .allow_origin(origins.to_vec())
-        .allow_methods([Method::GET, Method::POST, Method::DELETE])
+        .allow_methods([Method::GET, Method::POST, Method::PUT, Method::DELETE])
         .allow_headers([
             header::AUTHORIZATION,
             header::CONTENT_TYPE,

@@ -187,16 +187,28 @@ impl Store {
         .bind(tenant)
         .fetch_all(&mut *tx)
         .await?;
-        let users: Vec<String> = pending
+        let mut users: Vec<String> = pending
             .into_iter()
             .filter(|(_, request)| {
                 serde_json::from_str::<ResponseJob>(request).is_ok_and(|j| j.bridge_model == id)
             })
             .map(|(job, _)| job)
             .collect();
+        let in_service: Vec<String> = sqlx::query_scalar(
+            "SELECT 'bridge ' || bridge_id || ' in service' FROM bridge_service
+             WHERE bridge_model_id = $1 AND in_service = 1 ORDER BY 1 LIMIT 10",
+        )
+        .bind(id)
+        .fetch_all(&mut *tx)
+        .await?;
+        users.extend(in_service);
         if !users.is_empty() {
             return Ok(Some(users));
         }
+        sqlx::query("DELETE FROM bridge_service WHERE bridge_model_id = $1 AND in_service = 0")
+            .bind(id)
+            .execute(&mut *tx)
+            .await?;
         sqlx::query("DELETE FROM bridge_models WHERE id = $1")
             .bind(id)
             .execute(&mut *tx)
@@ -444,7 +456,7 @@ pub async fn list_bridge_models(
     responses(
         (status = 204, description = "Deleted; its bridge (node table) and the responses computed from it stay"),
         (status = 404, description = "No such bridge model", body = super::openapi::Problem, content_type = "application/problem+json"),
-        (status = 409, description = "A queued or running deck-response job uses it (the problem names them)", body = super::openapi::Problem, content_type = "application/problem+json"),
+        (status = 409, description = "A queued or running deck-response job, or a bridge in service, uses it (the problem names them)", body = super::openapi::Problem, content_type = "application/problem+json"),
     ))]
 pub async fn delete_bridge_model(
     State(state): State<ApiState>,
@@ -454,7 +466,7 @@ pub async fn delete_bridge_model(
     match state.shared.store.delete_bridge_model(&tenant, &id).await? {
         None => Err(ApiError::NotFound(format!("no bridge model {id}"))),
         Some(jobs) if !jobs.is_empty() => Err(ApiError::Conflict(format!(
-            "bridge model {id} is used by the queued or running deck-response jobs {}: cancel them or wait for them to end",
+            "bridge model {id} is used by {}: cancel the deck-response jobs or wait for them to end, take the bridges out of service (DELETE /v1/bridges/{{id}}/service)",
             jobs.join(", ")
         ))),
         Some(_) => Ok(StatusCode::NO_CONTENT.into_response()),

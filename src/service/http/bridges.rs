@@ -169,6 +169,8 @@ impl Store {
         let users: Vec<String> = sqlx::query_scalar(
             "SELECT 'bridge model ' || id FROM bridge_models WHERE bridge_id = $1
              UNION SELECT 'bridge response ' || id FROM bridge_responses WHERE bridge_id = $1
+             UNION SELECT 'its service (take it out: DELETE /v1/bridges/' || bridge_id || '/service)'
+                 FROM bridge_service WHERE bridge_id = $1 AND in_service = 1
              ORDER BY 1 LIMIT 10",
         )
         .bind(id)
@@ -176,6 +178,13 @@ impl Store {
         .await?;
         if !users.is_empty() {
             return Ok(Some(users));
+        }
+        // Out of service: its set-up, traffic and advice go with it.
+        for table in ["bridge_service", "traffic_snapshots", "bridge_advice"] {
+            sqlx::query(&format!("DELETE FROM {table} WHERE bridge_id = $1"))
+                .bind(id)
+                .execute(&mut *tx)
+                .await?;
         }
         sqlx::query("DELETE FROM bridges WHERE id = $1")
             .bind(id)

@@ -63,6 +63,8 @@ pub enum JobKind {
     Study,
     /// `POST /v1/bridge-models/{id}/responses`.
     DeckResponse,
+    /// `POST /v1/events`.
+    Event,
 }
 
 impl JobKind {
@@ -71,6 +73,7 @@ impl JobKind {
             JobKind::Simulation => "simulation",
             JobKind::Study => "study",
             JobKind::DeckResponse => "deck_response",
+            JobKind::Event => "event",
         }
     }
 }
@@ -273,6 +276,19 @@ pub async fn list_response_jobs(
 ) -> Result<Json<JobPage>, ApiError> {
     let Query(f) = filter.map_err(query_error)?;
     list(&state, &tenant, Some(JobKind::DeckResponse), f).await
+}
+
+/// `GET /v1/events`.
+#[utoipa::path(get, path = "/v1/events", tag = "operations",
+    params(JobFilter),
+    responses((status = 200, description = PAGE_200, body = JobPage)))]
+pub async fn list_events(
+    State(state): State<ApiState>,
+    Tenant(tenant): Tenant,
+    filter: Result<Query<JobFilter>, QueryRejection>,
+) -> Result<Json<JobPage>, ApiError> {
+    let Query(f) = filter.map_err(query_error)?;
+    list(&state, &tenant, Some(JobKind::Event), f).await
 }
 
 /// `DELETE /v1/simulations/{id}`.

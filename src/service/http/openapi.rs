@@ -69,6 +69,9 @@ impl Modify for BearerKeys {
         (name = "ground-motions", description = "Earthquake records, with their intensity measures"),
         (name = "bridges", description = "Bridges (deck node tables) and their deck responses"),
         (name = "vehicles", description = "The paper's presets and your custom vehicles"),
+        (name = "service", description = "Bridges in service: their modal model, supports and sections, their current traffic, the advice in force"),
+        (name = "events", description = "Earthquake events: every bridge in service assessed with closure advice; the closure policy; the tenant's event stream"),
+        (name = "webhooks", description = "Webhook subscriptions: signed (Standard Webhooks), durable deliveries with retries, their log and redelivery"),
         (name = "operations", description = "Health, readiness, metrics")
     )
 )]

@@ -49,6 +49,8 @@ impl ApiState {
         match (job.kind, self.shard_runs) {
             ("study", 0) => job.runs.div_ceil(1000).max(256),
             ("study", n) => n,
+            // One bridge per shard: bridges are assessed by as many workers as there are.
+            ("event", _) => 1,
             _ => job.runs.max(1),
         }
     }
@@ -112,6 +114,7 @@ pub(crate) fn collection_of(kind: &str) -> &'static str {
     match kind {
         "study" => "studies",
         "deck_response" => "response-jobs",
+        "event" => "events",
         _ => "simulations",
     }
 }
@@ -141,6 +144,7 @@ pub(crate) fn job_out(job: Job) -> JobOut {
             links.ranking = Some(format!("{base}/ranking"));
         }
         "deck_response" => links.bridge_response = Some(format!("/v1/bridge-responses/{id}")),
+        "event" => {}
         _ => links.result = Some(format!("{base}/result")),
     }
     JobOut {
@@ -179,12 +183,7 @@ pub(crate) async fn enqueue(
     if created {
         state.shared.wake.notify_one();
     }
-    let collection = match new.kind {
-        "study" => "studies",
-        "deck_response" => "response-jobs",
-        _ => "simulations",
-    };
-    let location = format!("/v1/{collection}/{}", job.id);
+    let location = format!("/v1/{}/{}", collection_of(new.kind), job.id);
     let code = if created {
         StatusCode::ACCEPTED
     } else {

@@ -120,16 +120,16 @@ fn body_error(status: StatusCode, text: String) -> ApiError {
 #[into_params(parameter_in = Query)]
 pub struct GroundMotionQuery {
     /// A name for the record (default: the first file's name).
-    name: Option<String>,
+    pub(crate) name: Option<String>,
     /// Format of the files (default: detected).
-    format: Option<String>,
+    pub(crate) format: Option<String>,
     /// Units when the files do not state them: g, gal, m/s2.
-    units: Option<String>,
+    pub(crate) units: Option<String>,
     /// Sample interval of one-column text [s].
-    dt_s: Option<f64>,
+    pub(crate) dt_s: Option<f64>,
     /// Components onto deck axes, e.g. `X=EW,Y=NS,Z=UD` (required for more than one
     /// component).
-    axes: Option<String>,
+    pub(crate) axes: Option<String>,
 }
 
 fn read_options(
@@ -205,6 +205,27 @@ async fn store_uploaded_ground_motion(
     let name = query.as_ref().ok().and_then(|q| q.name.clone());
     let files = uploads(request, name.as_deref().unwrap_or("upload")).await?;
     let Query(query) = query.map_err(super::state::query_error)?;
+    let (name, motion, source, measures) = read_motion_files(files, &query).await?;
+    store_ground_motion(&state, &tenant, &name, &motion, source, measures).await
+}
+
+/// Record files read, mapped onto the deck axes and measured: (name, motion, source,
+/// measures). Errors name the file and line, or the parameter.
+pub(crate) async fn read_motion_files(
+    files: Vec<Upload>,
+    query: &GroundMotionQuery,
+) -> Result<
+    (
+        String,
+        crate::sim::GroundMotion,
+        serde_json::Value,
+        DeckAxesMeasures,
+    ),
+    ApiError,
+> {
+    if files.is_empty() {
+        return Err(ApiError::BadRequest("no record file in the request".into()));
+    }
     let options = read_options(query.format.as_deref(), query.units.as_deref(), query.dt_s)?;
     let axes = query
         .axes
@@ -213,7 +234,7 @@ async fn store_uploaded_ground_motion(
         .transpose()
         .map_err(|e| ApiError::BadRequest(format!("axes: {e}")))?;
     let name = query.name.clone().unwrap_or_else(|| files[0].name.clone());
-    let parsed = off_thread(move || {
+    let (motion, source, measures) = off_thread(move || {
         let records = files
             .iter()
             .map(|f| read_record(&f.bytes, &f.name, &options).map(|r| (f.name.clone(), r)))
@@ -236,12 +257,11 @@ async fn store_uploaded_ground_motion(
         Ok::<_, String>((motion, source, measures))
     })
     .await?;
-    let (motion, source, measures) = parsed;
-    store_ground_motion(&state, &tenant, &name, &motion, source, measures).await
+    Ok((name, motion, source, measures))
 }
 
 /// Stores a ground motion on the deck axes with its source and measures: 201, `Location`.
-async fn store_ground_motion(
+pub(crate) async fn store_ground_motion(
     state: &ApiState,
     tenant: &str,
     name: &str,

@@ -87,7 +87,7 @@ pub fn shard_ranges(runs: usize, per_shard: usize) -> Vec<Range<usize>> {
 
 impl Store {
     /// The database clock in ms since 1970, as SQL.
-    fn now_ms(&self) -> &'static str {
+    pub(crate) fn now_ms(&self) -> &'static str {
         match self.backend() {
             Backend::Sqlite => "CAST((julianday('now') - 2440587.5) * 86400000.0 AS INTEGER)",
             Backend::Postgres => "CAST(EXTRACT(EPOCH FROM clock_timestamp()) * 1000 AS BIGINT)",

@@ -28,7 +28,12 @@ pub async fn listen(shared: Arc<Shared>, url: String) {
 async fn listen_once(shared: &Shared, url: &str) -> Result<(), sqlx::Error> {
     let mut listener = PgListener::connect(url).await?;
     listener
-        .listen_all([channel::WORK, channel::STOP, channel::CHANGE])
+        .listen_all([
+            channel::WORK,
+            channel::STOP,
+            channel::CHANGE,
+            crate::service::webhooks::CHANNEL,
+        ])
         .await?;
     tracing::debug!("listening for database notifications");
     loop {
@@ -43,6 +48,7 @@ async fn listen_once(shared: &Shared, url: &str) -> Result<(), sqlx::Error> {
                 shared.wake.notify_one();
             }
             channel::STOP => shared.running.stop_job(n.payload()),
+            crate::service::webhooks::CHANNEL => shared.webhook_wake.notify_one(),
             _ => {
                 let _ = shared.changes.send(n.payload().to_owned());
             }

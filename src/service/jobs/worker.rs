@@ -53,6 +53,10 @@ pub struct Shared {
     pub running: Running,
     /// Studies whose shards run here, expanded.
     pub studies: super::kinds::study::StudyCache,
+    /// How webhooks are delivered.
+    pub webhooks: crate::service::webhooks::WebhookSettings,
+    /// Wakes the delivery loop when deliveries were written here.
+    pub webhook_wake: Notify,
 }
 
 /// A worker process as the queue knows it.
@@ -295,6 +299,16 @@ pub async fn heartbeat(shared: Arc<Shared>) {
             Ok(jobs) => jobs.iter().for_each(|j| shared.running.stop_job(j)),
             Err(e) => tracing::warn!(error = %e, "looking for cancelled jobs failed"),
         }
+        match shared.store.events_to_record().await {
+            Ok(ids) => {
+                for id in ids {
+                    if let Err(e) = super::kinds::event::record_outcome(&shared, &id).await {
+                        tracing::warn!(job = %id, error = %e, "recording an event's outcome failed");
+                    }
+                }
+            }
+            Err(e) => tracing::warn!(error = %e, "looking for unrecorded events failed"),
+        }
         match shared.store.reap(identity.max_attempts).await {
             Ok(r) if r != Default::default() => tracing::info!(?r, "reaped"),
             Ok(_) => {}
@@ -345,6 +359,20 @@ async fn run_shard(shared: &Arc<Shared>, claim: Claim, interrupt: &watch::Receiv
     if let Err(e) = recorded {
         // The lease runs out and another worker takes the shard: nothing is lost.
         tracing::error!(job = %id, error = %e, "recording the end of a shard failed");
+    } else if claim.job.kind == "event" && matches!(outcome, Outcome::Done | Outcome::Failed(_)) {
+        // Whoever ends the event records its outcome (once: it is idempotent); the
+        // heartbeat's sweep catches one this process did not get to.
+        let ended = store
+            .job(&id)
+            .await
+            .ok()
+            .flatten()
+            .is_some_and(|j| j.state.is_final());
+        if ended {
+            if let Err(e) = super::kinds::event::record_outcome(shared, &id).await {
+                tracing::warn!(job = %id, error = %e, "recording the event's outcome failed; the sweep retries");
+            }
+        }
     }
     shared.running.remove(claim.shard_id);
     shared.metrics.shard_ended(started.elapsed());

@@ -58,6 +58,7 @@ async fn settled<T>(
 /// with a message saying so).
 pub async fn ensure(store: &Store) -> Result<bool, String> {
     if exists(store, "bridge_responses", BRIDGE_RESPONSE_ID).await? {
+        ensure_in_service(store).await?;
         return Ok(false);
     }
     let started = std::time::Instant::now();
@@ -123,10 +124,60 @@ pub async fn ensure(store: &Store) -> Result<bool, String> {
         )
         .await;
     settled(store, "bridge_responses", BRIDGE_RESPONSE_ID, inserted).await?;
+    ensure_in_service(store).await?;
     tracing::info!(
         elapsed_ms = started.elapsed().as_millis() as u64,
         modes = model.modes.len(),
         "stored the embedded default: field \"viaduct\" ({BRIDGE_RESPONSE_ID} under {GROUND_MOTION_ID})"
     );
     Ok(true)
+}
+
+/// The viaduct's supports: abutments A1 and A2 at its ends, piers P1, P2 ... between.
+pub fn viaduct_supports() -> Vec<crate::operations::Support> {
+    let spans = viaduct_spec().spans_m;
+    let mut chainage = 0.0;
+    let mut out = vec![crate::operations::Support {
+        name: "A1".into(),
+        chainage_m: 0.0,
+    }];
+    for (i, span) in spans.iter().enumerate() {
+        chainage += span;
+        out.push(crate::operations::Support {
+            name: if i + 1 == spans.len() {
+                "A2".into()
+            } else {
+                format!("P{}", i + 1)
+            },
+            chainage_m: chainage,
+        });
+    }
+    out
+}
+
+/// The viaduct is in service from the first start (a set-up changed or taken out of
+/// service later stays as it is).
+async fn ensure_in_service(store: &Store) -> Result<(), String> {
+    let found =
+        sqlx::query_scalar::<_, i64>("SELECT COUNT(*) FROM bridge_service WHERE bridge_id = $1")
+            .bind(BRIDGE_ID)
+            .fetch_one(store.pool())
+            .await
+            .map_err(|e| e.to_string())?;
+    if found > 0 {
+        return Ok(());
+    }
+    let info = super::operations::ServiceInfo {
+        bridge: BRIDGE_ID.to_owned(),
+        bridge_model: BRIDGE_MODEL_ID.to_owned(),
+        supports: viaduct_supports(),
+        station: None,
+        lane_width_m: crate::study::spec::DEFAULT_LANE_WIDTH_M,
+        in_service: true,
+        updated_at: super::now_rfc3339(),
+    };
+    store
+        .put_in_service(TENANT, &info)
+        .await
+        .map_err(|e| format!("putting the embedded viaduct in service: {e}"))
 }

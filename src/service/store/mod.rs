@@ -9,6 +9,7 @@
 pub mod arrays;
 pub mod embedded;
 pub mod inputs;
+pub mod operations;
 
 use std::path::PathBuf;
 

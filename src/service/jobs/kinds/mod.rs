@@ -11,6 +11,7 @@
 //! module here, an arm below, and its submission endpoint.
 
 pub mod deck_response;
+pub mod event;
 pub mod simulation;
 pub mod study;
 
@@ -25,6 +26,7 @@ pub(crate) async fn run(shared: &Arc<Shared>, claim: &Claim, stop: &Arc<AtomicBo
     match claim.job.kind.as_str() {
         "study" => study::run(shared, claim, stop).await,
         "deck_response" => deck_response::run(shared, claim, stop).await,
+        "event" => event::run(shared, claim, stop).await,
         _ => simulation::run(shared, claim, stop).await,
     }
 }
