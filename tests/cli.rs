@@ -1,6 +1,8 @@
 //! The command line as a user runs it: the real binary, files written by the test (and
 //! the shared data when present), JSON on stdout, errors on stderr.
 
+mod common;
+
 use std::path::Path;
 use std::process::{Command, Output};
 
@@ -357,7 +359,9 @@ fn a_study_file_runs_on_files_and_matches_simulate() {
         .iter()
         .find(|r| r["vehicle"] == "car" && r["speed_m_s"] == 10.0 && r["origin_chainage_m"] == 0.0)
         .unwrap();
-    assert_eq!(run["summary"], single);
+    // The study's runs of one vehicle share the batch solver's lanes, which agree with
+    // `simulate` (the scalar solver) to 1e-12 relative, not bit for bit (docs/model.md).
+    common::assert_json_close(&run["summary"], &single);
     // Errors name the field of the file.
     std::fs::write(
         &file,

@@ -5,91 +5,15 @@
 
 mod common;
 
-use std::io::{BufRead, BufReader, Read, Write};
+use std::io::Read;
 use std::net::TcpListener;
-use std::sync::mpsc;
-use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use common::{client, create_key_of, get_json, Backend, Db, Server};
+use common::{
+    client, create_key_of, get_json, receiver, receiver_on, Backend, Db, Received, Receiver, Server,
+};
 use quakedrive::service::webhooks::signing::verify;
 use serde_json::{json, Value};
-
-/// One request the receiver got.
-#[derive(Debug, Clone)]
-struct Received {
-    headers: Vec<(String, String)>,
-    body: Vec<u8>,
-}
-
-impl Received {
-    fn header(&self, name: &str) -> &str {
-        self.headers
-            .iter()
-            .find(|(k, _)| k.eq_ignore_ascii_case(name))
-            .map_or("", |(_, v)| v.as_str())
-    }
-}
-
-/// A webhook receiver on loopback answering each request with the next status of its
-/// script (the last one after the script ends).
-struct Receiver {
-    url: String,
-    got: mpsc::Receiver<Received>,
-}
-
-fn receiver_on(listener: TcpListener, script: Vec<u16>) -> Receiver {
-    let url = format!("http://{}/hooks/quakedrive", listener.local_addr().unwrap());
-    let (tx, got) = mpsc::channel();
-    let script = Arc::new(Mutex::new(script));
-    std::thread::spawn(move || {
-        for stream in listener.incoming() {
-            let Ok(mut stream) = stream else { continue };
-            let mut reader = BufReader::new(stream.try_clone().unwrap());
-            let mut headers = Vec::new();
-            let mut line = String::new();
-            if reader.read_line(&mut line).is_err() {
-                continue;
-            }
-            loop {
-                line.clear();
-                if reader.read_line(&mut line).unwrap_or(0) == 0 || line == "\r\n" {
-                    break;
-                }
-                if let Some((k, v)) = line.trim_end().split_once(':') {
-                    headers.push((k.trim().to_owned(), v.trim().to_owned()));
-                }
-            }
-            let length: usize = headers
-                .iter()
-                .find(|(k, _)| k.eq_ignore_ascii_case("content-length"))
-                .and_then(|(_, v)| v.parse().ok())
-                .unwrap_or(0);
-            let mut body = vec![0; length];
-            if reader.read_exact(&mut body).is_err() {
-                continue;
-            }
-            let status = {
-                let mut s = script.lock().unwrap();
-                if s.len() > 1 {
-                    s.remove(0)
-                } else {
-                    s[0]
-                }
-            };
-            let _ = write!(
-                stream,
-                "HTTP/1.1 {status} X\r\ncontent-length: 2\r\nconnection: close\r\n\r\nok"
-            );
-            let _ = tx.send(Received { headers, body });
-        }
-    });
-    Receiver { url, got }
-}
-
-fn receiver(script: Vec<u16>) -> Receiver {
-    receiver_on(TcpListener::bind("127.0.0.1:0").unwrap(), script)
-}
 
 const WEBHOOK_FLAGS: [&str; 4] = [
     "--webhook-allow-cidr",

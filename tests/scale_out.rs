@@ -448,3 +448,109 @@ fn an_api_process_streams_the_progress_a_worker_process_makes() {
     let r = c.get(worker.url("/v1/vehicles")).send().unwrap();
     assert_eq!(r.status().as_u16(), 404);
 }
+
+/// An event on PostgreSQL with two worker processes, the one assessing its bridge killed
+/// (SIGKILL) mid-assessment: the other takes the shard over when its lease expires, and
+/// each of two subscriptions receives the event's advice exactly once.
+#[test]
+fn an_event_is_delivered_once_per_subscription_through_a_worker_kill() {
+    let Some(db) = Db::new(Backend::Postgres) else {
+        return;
+    };
+    let hooks = [
+        "--webhook-allow-cidr",
+        "127.0.0.1/32",
+        "--webhook-retry-schedule",
+        "200ms",
+    ];
+    let api_flags: Vec<&str> = ["--role", "api"].iter().chain(&hooks).copied().collect();
+    let worker_flags: Vec<&str> = WORKER.iter().chain(&hooks).copied().collect();
+    let api = Server::start(&db, &api_flags);
+    let mut workers: Vec<Option<Server>> = (0..2)
+        .map(|_| Some(Server::start(&db, &worker_flags)))
+        .collect();
+    let c = client();
+    let receivers = [common::receiver(vec![200]), common::receiver(vec![200])];
+    for r in &receivers {
+        let sub = c
+            .post(api.url("/v1/webhooks"))
+            .json(&json!({"url": r.url, "events": ["event.assessed"]}))
+            .send()
+            .unwrap();
+        assert_eq!(sub.status().as_u16(), 201);
+    }
+    // 600 whole runs on the scalar solver: seconds of work in the one shard.
+    let classes = ["car", "bus", "truck"];
+    let vehicles: Vec<Value> = (0..600)
+        .map(|i| {
+            json!({"label": format!("v{i}"), "vehicle": classes[i % 3],
+                   "chainage_m": 2.0 * i as f64, "speed_m_s": 20.0})
+        })
+        .collect();
+    let r = c
+        .put(api.url("/v1/bridges/example-viaduct/traffic"))
+        .json(&json!({"vehicles": vehicles}))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 200, "{}", r.text().unwrap_or_default());
+    let r = c
+        .post(api.url("/v1/events"))
+        .json(&json!({"ground_motions": ["example-viaduct-record"], "origin_time": "2026-12-18T00:00:00Z", "measures": "whole_run"}))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 202);
+    let id = r.json::<Value>().unwrap()["id"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    // Kill the worker holding the bridge's shard once it runs.
+    let start = Instant::now();
+    let pid = loop {
+        let holders: Vec<(i64,)> = query(
+            &db,
+            "SELECT w.pid FROM shards s JOIN workers w ON w.id = s.worker_id
+             WHERE s.job_id = $1 AND s.state = 'running'",
+            &id,
+        );
+        if let Some(&(pid,)) = holders.first() {
+            break pid;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "no worker claimed the event"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    std::thread::sleep(Duration::from_millis(300));
+    let victim = workers
+        .iter_mut()
+        .find(|w| w.as_ref().is_some_and(|w| i64::from(w.child.id()) == pid))
+        .expect("the holder is one of the test's workers");
+    victim.take().unwrap().kill();
+    let (state, _) = job_state(&db, &id);
+    assert_eq!(state, "running", "the kill landed mid-assessment");
+
+    for r in &receivers {
+        let got = r
+            .got
+            .recv_timeout(Duration::from_secs(120))
+            .expect("a delivery");
+        let body: Value = serde_json::from_slice(&got.body).unwrap();
+        assert_eq!(body["data"]["event"], id.as_str());
+        assert_eq!(body["data"]["bridges"][0]["state"], "assessed", "{body}");
+    }
+    // No second delivery arrives, and the database holds one per subscription.
+    std::thread::sleep(Duration::from_secs(2));
+    for r in &receivers {
+        assert!(r.got.try_recv().is_err(), "a second delivery");
+    }
+    let rows: Vec<(i64,)> = query(
+        &db,
+        "SELECT COUNT(*) FROM webhook_deliveries d JOIN feed f ON f.id = d.feed_id
+         WHERE f.dedupe_key = 'event.assessed:' || $1 AND d.state = 'succeeded'",
+        &id,
+    );
+    assert_eq!(rows[0].0, 2);
+    let attempts: Vec<(i64,)> = query(&db, "SELECT attempts FROM shards WHERE job_id = $1", &id);
+    assert_eq!(attempts[0].0, 2, "the shard ran again after the kill");
+}

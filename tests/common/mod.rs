@@ -318,3 +318,82 @@ pub fn assert_json_close(got: &Value, want: &Value) {
     }
     walk(got, want, "");
 }
+
+/// One request a [`receiver`] got.
+#[derive(Debug, Clone)]
+pub struct Received {
+    pub headers: Vec<(String, String)>,
+    pub body: Vec<u8>,
+}
+
+impl Received {
+    pub fn header(&self, name: &str) -> &str {
+        self.headers
+            .iter()
+            .find(|(k, _)| k.eq_ignore_ascii_case(name))
+            .map_or("", |(_, v)| v.as_str())
+    }
+}
+
+/// A webhook receiver on loopback.
+pub struct Receiver {
+    pub url: String,
+    pub got: std::sync::mpsc::Receiver<Received>,
+}
+
+/// A webhook receiver on `listener` answering each request with the next status of its
+/// script (the last one after the script ends).
+pub fn receiver_on(listener: std::net::TcpListener, script: Vec<u16>) -> Receiver {
+    use std::io::{Read, Write};
+    let url = format!("http://{}/hooks/quakedrive", listener.local_addr().unwrap());
+    let (tx, got) = std::sync::mpsc::channel();
+    let script = std::sync::Arc::new(std::sync::Mutex::new(script));
+    std::thread::spawn(move || {
+        for stream in listener.incoming() {
+            let Ok(mut stream) = stream else { continue };
+            let mut reader = BufReader::new(stream.try_clone().unwrap());
+            let mut headers = Vec::new();
+            let mut line = String::new();
+            if reader.read_line(&mut line).is_err() {
+                continue;
+            }
+            loop {
+                line.clear();
+                if reader.read_line(&mut line).unwrap_or(0) == 0 || line == "\r\n" {
+                    break;
+                }
+                if let Some((k, v)) = line.trim_end().split_once(':') {
+                    headers.push((k.trim().to_owned(), v.trim().to_owned()));
+                }
+            }
+            let length: usize = headers
+                .iter()
+                .find(|(k, _)| k.eq_ignore_ascii_case("content-length"))
+                .and_then(|(_, v)| v.parse().ok())
+                .unwrap_or(0);
+            let mut body = vec![0; length];
+            if reader.read_exact(&mut body).is_err() {
+                continue;
+            }
+            let status = {
+                let mut s = script.lock().unwrap();
+                if s.len() > 1 {
+                    s.remove(0)
+                } else {
+                    s[0]
+                }
+            };
+            let _ = write!(
+                stream,
+                "HTTP/1.1 {status} X\r\ncontent-length: 2\r\nconnection: close\r\n\r\nok"
+            );
+            let _ = tx.send(Received { headers, body });
+        }
+    });
+    Receiver { url, got }
+}
+
+/// [`receiver_on`] a free loopback port.
+pub fn receiver(script: Vec<u16>) -> Receiver {
+    receiver_on(std::net::TcpListener::bind("127.0.0.1:0").unwrap(), script)
+}
