@@ -5,6 +5,7 @@ use serde::{Deserialize, Serialize};
 
 /// A named support of the deck (an abutment, a pier, a tower).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+#[schema(as = NamedSupport)]
 #[serde(deny_unknown_fields)]
 pub struct Support {
     /// Its name (`A1`, `P2`, `T1`).
@@ -16,6 +17,7 @@ pub struct Support {
 
 /// A section: the deck between two supports (or a deck end and a support).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+#[schema(as = DeckSection)]
 pub struct Section {
     /// `P2-P3`; `start-P1` and `P9-end` for overhangs beyond the outer supports; `deck`
     /// for a bridge without named supports.

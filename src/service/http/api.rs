@@ -153,6 +153,7 @@ fn upload_routes() -> OpenApiRouter<ApiState> {
         .routes(routes!(bridge_models::create_bridge_model_files))
         // Events take their record as an upload; the list shares the path.
         .routes(routes!(events::post_event, jobs::list_events))
+        .routes(routes!(events::post_event_records))
 }
 
 /// Every route with its documentation (no state or limits yet).

@@ -69,14 +69,14 @@ pub struct EventQuery {
     axes: Option<String>,
 }
 
-/// The multipart form of `POST /v1/events`.
-#[derive(utoipa::ToSchema)]
+/// The multipart form of `POST /v1/events/records` (and of `POST /v1/events`).
+#[derive(Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
 #[allow(dead_code)]
 pub struct EventFiles {
     /// One `record` part per component file (the three files of a K-NET station), or
     /// one file holding every component.
-    #[schema(value_type = Vec<String>, format = Binary)]
-    record: Vec<Vec<u8>>,
+    record: Vec<super::forms::FilePart>,
 }
 
 /// An event with each bridge's state and advice.
@@ -361,11 +361,9 @@ async fn create_event(
 
 /// `POST /v1/events`: an earthquake; every bridge in service is assessed on its own.
 #[utoipa::path(post, path = "/v1/events", tag = "events",
-    params(EventQuery, ("Idempotency-Key" = Option<String>, Header, description = "A retry with the same key returns the first event")),
-    request_body(content(
-        (EventRequest = "application/json"),
-        (EventFiles = "multipart/form-data")),
-        description = "JSON naming stored records, or the record itself as multipart `record` parts with `origin_time` (and the upload's `axes`, `units`, `format`, `dt_s`) in the query"),
+    params(("Idempotency-Key" = Option<String>, Header, description = "A retry with the same key returns the first event")),
+    request_body(content = EventRequest, content_type = "application/json",
+        description = "The event naming stored records. The record itself as multipart `record` parts is also taken here (documented as `POST /v1/events/records`, for generated clients, which take one media type per operation)"),
     responses(
         (status = 202, description = "Accepted; `Location` names it (`/v1/events/{id}`); each bridge in service is one shard of the job", body = JobOut),
         (status = 200, description = "An event with this Idempotency-Key exists: that event", body = JobOut),
@@ -374,6 +372,39 @@ async fn create_event(
         (status = 503, description = "The queue is full; retry after `Retry-After` seconds", body = super::openapi::Problem, content_type = "application/problem+json"),
     ))]
 pub async fn post_event(
+    state: State<ApiState>,
+    tenant: Tenant,
+    headers: HeaderMap,
+    query: Result<Query<EventQuery>, axum::extract::rejection::QueryRejection>,
+    request: Request,
+) -> Result<Response, ApiError> {
+    take_event(state, tenant, headers, query, request).await
+}
+
+/// `POST /v1/events/records`: an earthquake with its record uploaded in the request.
+#[utoipa::path(post, path = "/v1/events/records", tag = "events",
+    params(EventQuery, ("Idempotency-Key" = Option<String>, Header, description = "A retry with the same key returns the first event")),
+    request_body(content = EventFiles, content_type = "multipart/form-data",
+        description = "The record as `record` parts (any format the readers know); `origin_time` (required), `station`, `bridges` and the upload's `axes`, `units`, `format`, `dt_s` in the query. The record is stored as a ground motion of yours"),
+    responses(
+        (status = 202, description = "Accepted; as `POST /v1/events`", body = JobOut),
+        (status = 200, description = "An event with this Idempotency-Key exists: that event", body = JobOut),
+        (status = 400, description = "The record cannot be read (the problem names the file and line), `origin_time` is missing, no bridge is in service", body = super::openapi::Problem, content_type = "application/problem+json"),
+        (status = 413, description = "Larger than the upload limit", body = super::openapi::Problem, content_type = "application/problem+json"),
+        (status = 503, description = "The queue is full; retry after `Retry-After` seconds", body = super::openapi::Problem, content_type = "application/problem+json"),
+    ))]
+pub async fn post_event_records(
+    state: State<ApiState>,
+    tenant: Tenant,
+    headers: HeaderMap,
+    query: Result<Query<EventQuery>, axum::extract::rejection::QueryRejection>,
+    request: Request,
+) -> Result<Response, ApiError> {
+    take_event(state, tenant, headers, query, request).await
+}
+
+/// JSON or multipart, whichever the request is.
+async fn take_event(
     State(state): State<ApiState>,
     Tenant(tenant): Tenant,
     headers: HeaderMap,

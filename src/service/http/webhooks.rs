@@ -215,7 +215,7 @@ pub async fn delete_subscription(
 /// second `v1,` entry) for 24 hours, so receivers can switch without losing a delivery.
 #[utoipa::path(post, path = "/v1/webhooks/{id}/rotate-secret", tag = "webhooks",
     params(("id" = String, Path, description = "The subscription's id")),
-    request_body = RotateSecret,
+    request_body(content = Option<RotateSecret>, content_type = "application/json", description = "A secret of your own; leave the body out for a generated one"),
     responses(
         (status = 200, description = "Rotated: the new secret", body = SubscriptionCreated),
         (status = 400, description = "The secret given is not `whsec_` base64 of 24 to 64 bytes", body = super::openapi::Problem, content_type = "application/problem+json"),
@@ -225,9 +225,16 @@ pub async fn rotate_secret(
     State(state): State<ApiState>,
     Tenant(tenant): Tenant,
     Path(id): Path<String>,
-    body: Option<Json<RotateSecret>>,
+    body: axum::body::Bytes,
 ) -> Result<Json<SubscriptionCreated>, ApiError> {
-    let secret = checked_secret(body.and_then(|Json(b)| b.secret))?;
+    // The body may be left out (a generated secret).
+    let asked: RotateSecret = if body.iter().all(u8::is_ascii_whitespace) {
+        RotateSecret::default()
+    } else {
+        serde_json::from_slice(&body)
+            .map_err(|e| ApiError::BadRequest(format!("request body: {e}")))?
+    };
+    let secret = checked_secret(asked.secret)?;
     let subscription = state
         .shared
         .store
