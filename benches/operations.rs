@@ -57,7 +57,9 @@ fn ok(r: reqwest::blocking::Response, code: u16) -> Value {
 /// vehicles, `assess` on the current rayon pool; (deck response, runs, vehicle-steps).
 fn library_assess() -> (f64, f64, f64) {
     use quakedrive::operations::{assess, BridgeCase, TrafficRun};
-    use quakedrive::sim::{Measures, Origin, Preset, Scenario, SimdLevel, SolverOptions, Travel, VehicleParams};
+    use quakedrive::sim::{
+        Measures, Origin, Preset, Scenario, SimdLevel, SolverOptions, Travel, VehicleParams,
+    };
     let example = quakedrive::example::viaduct::build_example().unwrap();
     let traffic: Vec<TrafficRun> = (0..1000)
         .map(|i| {
@@ -67,16 +69,36 @@ fn library_assess() -> (f64, f64, f64) {
                 Origin::ChainageM(1.0 + 1328.0 * i as f64 / 1000.0),
                 10.0 + (i % 20) as f64,
             );
-            s.travel = if i % 2 == 0 { Travel::IncreasingChainage } else { Travel::DecreasingChainage };
+            s.travel = if i % 2 == 0 {
+                Travel::IncreasingChainage
+            } else {
+                Travel::DecreasingChainage
+            };
             s.lane_offset_m = if i % 2 == 0 { 1.75 } else { -1.75 };
             s.measures = Measures::Window;
-            TrafficRun { label: format!("V{i}"), class: "x".into(), scenario: s }
+            TrafficRun {
+                label: format!("V{i}"),
+                class: "x".into(),
+                scenario: s,
+            }
         })
         .collect();
     let supports = quakedrive::service::store::embedded::viaduct_supports();
-    let case = BridgeCase { model: &example.viaduct.model, supports: &supports, lane_width_m: 3.5, traffic: &traffic };
+    let case = BridgeCase {
+        model: &example.viaduct.model,
+        supports: &supports,
+        lane_width_m: 3.5,
+        traffic: &traffic,
+    };
     let stop = std::sync::atomic::AtomicBool::new(false);
-    let a = assess(&case, &example.ground, &SolverOptions::default(), SimdLevel::best(), &stop).unwrap();
+    let a = assess(
+        &case,
+        &example.ground,
+        &SolverOptions::default(),
+        SimdLevel::best(),
+        &stop,
+    )
+    .unwrap();
     let steps: f64 = (a.ranked.len() + a.off_deck.len()) as f64;
     (a.timings.deck_response_s, a.timings.runs_s, steps)
 }

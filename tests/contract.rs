@@ -173,7 +173,8 @@ fn a_generated_python_client_runs_the_readme_tour_unmodified() {
         std::fs::write(files.join(name), text).unwrap();
     }
     let key = create_key(&db, "tour");
-    let s = Server::start_with_keys(&db, &[]);
+    // The tour's webhook receiver listens on loopback.
+    let s = Server::start_with_keys(&db, &["--webhook-allow-cidr", "127.0.0.1/32"]);
     let out = Command::new(venv.join("bin/python"))
         .arg(Path::new(ROOT).join("tests/contract/tour.py"))
         .env("PYTHONPATH", &client_dir)

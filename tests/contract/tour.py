@@ -6,12 +6,22 @@ are set; the generated package `quakedrive_client` is on sys.path. Every answer 
 through the generated models; an assertion names what differs.
 """
 
+import base64
+import hashlib
+import hmac
+import http.server
+import json
 import os
+import queue
 import sys
+import threading
 import time
 
 from quakedrive_client import AuthenticatedClient
-from quakedrive_client.api.bridges import create_bridge, upload_bridge_response
+from quakedrive_client.api.bridges import create_bridge, create_bridge_model, upload_bridge_response
+from quakedrive_client.api.events import get_event, post_event_records
+from quakedrive_client.api.service import bridge_status, put_service, put_traffic
+from quakedrive_client.api.webhooks import create_subscription
 from quakedrive_client.api.ground_motions import upload_ground_motion
 from quakedrive_client.api.simulations import result, status, submit
 from quakedrive_client.api.studies import (
@@ -25,16 +35,25 @@ from quakedrive_client.api.studies import (
     submit_study,
 )
 from quakedrive_client.models import (
+    BridgeModelCreated,
     BridgeOut,
     BridgeResponseFiles,
     BridgeResponseOut,
+    EventFiles,
+    EventOut,
+    ExplicitRun,
     FieldRefType1,
     GroundMotionOut,
     HistoryColumns,
     JobOut,
     JobState,
+    NamedSupport,
+    NewSubscription,
     PaperStudy,
     Problem,
+    Section,
+    ServiceOut,
+    ServiceRequest,
     SimulationRequest,
     SimulationResult,
     StudyCurves,
@@ -42,6 +61,17 @@ from quakedrive_client.models import (
     StudyRanking,
     StudyRequest,
     StudyRunsPage,
+    StatusOut,
+    SubscriptionCreated,
+    SupportType0,
+    SupportType0Type,
+    SupportType1,
+    SupportType1Type,
+    TrafficOut,
+    TrafficRequest,
+    Travel,
+    ViaductRequest,
+    ViaductSpec,
     VehicleRun,
 )
 from quakedrive_client.types import File
@@ -184,6 +214,108 @@ csv = study_history_csv.sync_detailed(study.id, 3, client=client, channels="lat_
 assert csv.status_code == 200 and isinstance(csv.parsed, str), csv.content[:200]
 assert csv.parsed.splitlines()[0] == "t_s,lat_disp_rel_m", csv.parsed[:100]
 assert len(csv.parsed.splitlines()) == len(columns.t_s) + 1
+
+step("operations: a bridge in service, its traffic, a signed webhook, an event with its record")
+got = queue.Queue()
+
+
+class Hook(http.server.BaseHTTPRequestHandler):
+    def do_POST(self):
+        body = self.rfile.read(int(self.headers["content-length"]))
+        got.put(({k.lower(): v for k, v in self.headers.items()}, body))
+        self.send_response(200)
+        self.send_header("content-length", "0")
+        self.end_headers()
+
+    def log_message(self, *args):
+        pass
+
+
+hook = http.server.HTTPServer(("127.0.0.1", 0), Hook)
+threading.Thread(target=hook.serve_forever, daemon=True).start()
+
+
+def verify(secret, headers, body: bytes) -> bool:
+    """docs/operations.md's receiver check, as written there."""
+    key = base64.b64decode(secret.removeprefix("whsec_"))
+    msg_id, ts = headers["webhook-id"], headers["webhook-timestamp"]
+    if abs(time.time() - int(ts)) > 300:
+        return False
+    mac = base64.b64encode(hmac.new(key, f"{msg_id}.{ts}.".encode() + body, hashlib.sha256).digest()).decode()
+    return any(hmac.compare_digest(mac, s.removeprefix("v1,")) for s in headers["webhook-signature"].split() if s.startswith("v1,"))
+
+
+spans = [40.0, 60.0, 40.0]
+model = expect(
+    create_bridge_model.sync_detailed(
+        client=client,
+        name="three spans",
+        body=ViaductRequest(
+            viaduct=ViaductSpec(
+                spans_m=spans,
+                section=Section(e_pa=3.3e10, g_pa=1.4e10, a_m2=7.5, i_y_m4=6.0, i_z_m4=60.0, j_m4=12.0),
+                mass_kg_m=20000.0,
+                supports=[
+                    SupportType1(type_=SupportType1Type.ROLLER),
+                    SupportType0(type_=SupportType0Type.PINNED),
+                    SupportType0(type_=SupportType0Type.PINNED),
+                    SupportType1(type_=SupportType1Type.ROLLER),
+                ],
+            )
+        ),
+    ),
+    201,
+    BridgeModelCreated,
+)
+bridge = model.bridge_model.bridge_id
+supports = [NamedSupport(name=n, chainage_m=x) for n, x in [("A1", 0.0), ("P1", 40.0), ("P2", 100.0), ("A2", 140.0)]]
+service = expect(
+    put_service.sync_detailed(bridge, client=client, body=ServiceRequest(bridge_model=model.bridge_model.id, supports=supports)),
+    200,
+    ServiceOut,
+)
+assert [s.name for s in service.sections] == ["A1-P1", "P1-P2", "P2-A2"], service.sections
+vehicles = [
+    ExplicitRun(label=f"plate {i}", vehicle=["car", "bus", "truck"][i % 3], chainage_m=5.0 + 13.0 * i,
+                speed_m_s=15.0 + i, lane_offset_m=1.75, travel=Travel.INCREASING_CHAINAGE)
+    for i in range(10)
+]
+traffic = expect(put_traffic.sync_detailed(bridge, client=client, body=TrafficRequest(vehicles=vehicles)), 200, TrafficOut)
+assert traffic.count == 10, traffic
+sub = expect(
+    create_subscription.sync_detailed(
+        client=client,
+        body=NewSubscription(url=f"http://127.0.0.1:{hook.server_port}/hook", events=["event.assessed"]),
+    ),
+    201,
+    SubscriptionCreated,
+)
+assert sub.secret.startswith("whsec_"), sub
+with open(os.path.join(FILES, "RSN6_IMPVALL.I_I-ELC180.AT2"), "rb") as f:
+    record = File(payload=f, file_name="RSN6_IMPVALL.I_I-ELC180.AT2")
+    event = expect(
+        post_event_records.sync_detailed(
+            client=client,
+            body=EventFiles(record=[record]),
+            origin_time="2026-12-18T05:46:52+09:00",
+            axes="X=#1,Y=#1,Z=0.667*#1",
+        ),
+        202,
+        JobOut,
+    )
+assert event.kind == "event", event
+headers, body = got.get(timeout=120)
+assert verify(sub.secret, headers, body), headers
+delivery = json.loads(body)
+assert delivery["type"] == "event.assessed" and delivery["data"]["event"] == event.id, delivery
+level = delivery["data"]["bridges"][0]["level"]
+assessed = expect(get_event.sync_detailed(event.id, client=client), 200, EventOut)
+outcome = assessed.bridges[0].outcome
+assert assessed.delivered and outcome.level == level, assessed
+assert {v.label for v in outcome.vehicles} | set(outcome.off_deck) <= {v.label for v in vehicles}
+status_now = expect(bridge_status.sync_detailed(bridge, client=client), 200, StatusOut)
+assert status_now.event == event.id and status_now.level == level, status_now
+step(f"event {event.id}: advice {level} ({len(outcome.reasons)} reasons), pushed and verified")
 
 step("a bad key: a typed problem")
 stranger = AuthenticatedClient(base_url=BASE, token="qd_not-a-key")

@@ -400,7 +400,21 @@ pub async fn post_event_records(
     query: Result<Query<EventQuery>, axum::extract::rejection::QueryRejection>,
     request: Request,
 ) -> Result<Response, ApiError> {
+    if !is_multipart(&headers) {
+        // Read what was sent first: a client still sending would meet a closed connection.
+        let _ = axum::body::to_bytes(request.into_body(), 64 * 1024 * 1024).await;
+        return Err(ApiError::BadRequest(
+            "send the record as multipart/form-data `record` parts (stored records: POST /v1/events with JSON)".into(),
+        ));
+    }
     take_event(state, tenant, headers, query, request).await
+}
+
+fn is_multipart(headers: &HeaderMap) -> bool {
+    headers
+        .get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+        .is_some_and(|v| v.starts_with("multipart/form-data"))
 }
 
 /// JSON or multipart, whichever the request is.
@@ -411,11 +425,7 @@ async fn take_event(
     query: Result<Query<EventQuery>, axum::extract::rejection::QueryRejection>,
     request: Request,
 ) -> Result<Response, ApiError> {
-    let multipart = headers
-        .get(header::CONTENT_TYPE)
-        .and_then(|v| v.to_str().ok())
-        .is_some_and(|v| v.starts_with("multipart/form-data"));
-    if !multipart {
+    if !is_multipart(&headers) {
         let body = axum::Json::<EventRequest>::from_request(request, &state)
             .await
             .map_err(json_error)?;
