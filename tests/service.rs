@@ -1321,6 +1321,21 @@ fn collections_page_filter_and_delete_alike(backend: Backend) {
         assert!(start.elapsed() < Duration::from_secs(60));
         std::thread::sleep(Duration::from_millis(50));
     }
+    // The viaduct is in service with this model: refused until it is taken out.
+    let r = c
+        .delete(s.url("/v1/bridge-models/example-viaduct-modes"))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 409);
+    assert!(r
+        .text()
+        .unwrap()
+        .contains("bridge example-viaduct in service"));
+    let r = c
+        .delete(s.url("/v1/bridges/example-viaduct/service"))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 204);
     let r = c
         .delete(s.url("/v1/bridge-models/example-viaduct-modes"))
         .send()

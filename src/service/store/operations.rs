@@ -65,6 +65,15 @@ fn service_info(r: &sqlx::any::AnyRow) -> ServiceInfo {
     }
 }
 
+fn traffic_row(r: &sqlx::any::AnyRow) -> TrafficRow {
+    TrafficRow {
+        id: r.get("id"),
+        taken_at: r.get("created_at"),
+        vehicles: r.get("vehicles"),
+        snapshot: r.get("snapshot"),
+    }
+}
+
 impl Store {
     /// Puts a bridge in service (or changes how it is), replacing what was stored.
     pub async fn put_in_service(
@@ -174,12 +183,7 @@ impl Store {
         .bind(bridge)
         .fetch_optional(self.pool())
         .await?;
-        Ok(row.map(|r| TrafficRow {
-            id: r.get("id"),
-            taken_at: r.get("created_at"),
-            vehicles: r.get("vehicles"),
-            snapshot: r.get("snapshot"),
-        }))
+        Ok(row.as_ref().map(traffic_row))
     }
 
     /// One traffic snapshot.
@@ -190,12 +194,7 @@ impl Store {
         .bind(id)
         .fetch_optional(self.pool())
         .await?;
-        Ok(row.map(|r| TrafficRow {
-            id: r.get("id"),
-            taken_at: r.get("created_at"),
-            vehicles: r.get("vehicles"),
-            snapshot: r.get("snapshot"),
-        }))
+        Ok(row.as_ref().map(traffic_row))
     }
 
     /// The tenant's closure policy (JSON) and when it was set; none: the default.
