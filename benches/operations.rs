@@ -75,7 +75,8 @@ fn library_assess() -> (f64, f64, f64) {
                 Travel::DecreasingChainage
             };
             s.lane_offset_m = if i % 2 == 0 { 1.75 } else { -1.75 };
-            s.measures = Measures::Window;
+            // As an event runs its traffic.
+            s.measures = Measures::WindowOnDeck;
             TrafficRun {
                 label: format!("V{i}"),
                 class: "x".into(),

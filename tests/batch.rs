@@ -85,7 +85,12 @@ fn assert_close(what: &str, got: &RiskSummary, want: &RiskSummary) {
     }
 }
 
-fn check(field: &ExcitationField, scenarios: &[Scenario], options: &SolverOptions) {
+/// The scalar solver's summaries, which every level matched.
+fn check(
+    field: &ExcitationField,
+    scenarios: &[Scenario],
+    options: &SolverOptions,
+) -> Vec<RiskSummary> {
     let reference: Vec<RiskSummary> = scenarios
         .iter()
         .map(|s| simulate(field, s, options, None).unwrap().summary)
@@ -96,6 +101,7 @@ fn check(field: &ExcitationField, scenarios: &[Scenario], options: &SolverOption
             assert_close(&format!("{level:?} run {i}"), g, r);
         }
     }
+    reference
 }
 
 fn short(mut s: Scenario, duration_s: f64) -> Scenario {
@@ -171,6 +177,38 @@ fn a_pga_sweep_on_the_road_and_the_deck_matches_the_scalar_solver() {
             .collect();
         check(&field, &scenarios, &SolverOptions::default());
         check(&road, &scenarios, &SolverOptions::default());
+    }
+}
+
+/// Runs that end when their vehicle has left the bridge before its window (and the
+/// others of `window_on_deck`, batched with them) end at the scalar solver's step.
+#[test]
+fn runs_leaving_the_bridge_before_their_window_end_as_in_the_scalar_solver() {
+    let field = example_field();
+    let deck = field.deck().expect("the example has a deck");
+    let (start, end) = (deck.start_m(), deck.end_m());
+    for preset in Preset::ALL {
+        let scenarios: Vec<Scenario> = (0..11)
+            .map(|i| {
+                let mut s = Scenario::new(
+                    VehicleParams::preset(preset),
+                    Origin::ChainageM(start + (end - start) * i as f64 / 10.0),
+                    12.0 + 2.0 * i as f64,
+                );
+                if i % 2 == 1 {
+                    s.travel = Travel::DecreasingChainage;
+                }
+                s.measures = Measures::WindowOnDeck;
+                s
+            })
+            .collect();
+        let ended = check(&field, &scenarios, &SolverOptions::default());
+        assert!(
+            ended
+                .iter()
+                .any(|s| s.end == quakedrive::sim::RunEnd::LeftDeck),
+            "{preset:?}: some vehicle leaves before its window"
+        );
     }
 }
 

@@ -632,6 +632,79 @@ fn a_braking_driver_stops_where_kinematics_says_and_stays() {
     );
 }
 
+/// `measures: window_on_deck` ends a moving vehicle's run once it has left the deck
+/// before its window opened: it is off the deck in its window exactly as when run to the
+/// window's end; every other run (on the deck in its window, at rest, braking) is the
+/// `window` run bit for bit.
+#[test]
+fn a_vehicle_that_leaves_the_bridge_before_its_window_ends_there_and_changes_no_answer() {
+    use quakedrive::sim::{DriverBraking, Measures, RunEnd, Travel};
+    let field = example_field();
+    let options = SolverOptions::default();
+    let deck = field.deck().expect("the example has a deck");
+    let (start, end) = (deck.start_m(), deck.end_m());
+    let mut left = 0;
+    for preset in Preset::ALL {
+        for (k, travel) in [Travel::IncreasingChainage, Travel::DecreasingChainage]
+            .into_iter()
+            .enumerate()
+        {
+            for (speed, driver) in [
+                (25.0, None),
+                (0.0, None),
+                (
+                    25.0,
+                    Some(DriverBraking {
+                        reaction_time_s: 0.5,
+                        deceleration_m_s2: 6.0,
+                    }),
+                ),
+            ] {
+                // From just inside the end it drives towards, to the middle of the deck.
+                for f in [0.02, 0.1, 0.5] {
+                    let from_exit = f * (end - start);
+                    let origin = if k == 0 {
+                        end - from_exit
+                    } else {
+                        start + from_exit
+                    };
+                    let mut window = Scenario::new(
+                        VehicleParams::preset(preset),
+                        Origin::ChainageM(origin),
+                        speed,
+                    );
+                    window.travel = travel;
+                    window.driver = driver;
+                    window.measures = Measures::Window;
+                    let on_deck = Scenario {
+                        measures: Measures::WindowOnDeck,
+                        ..window.clone()
+                    };
+                    let w = simulate(&field, &window, &options, None).unwrap().summary;
+                    let s = simulate(&field, &on_deck, &options, None).unwrap().summary;
+                    let what =
+                        format!("{preset:?} {travel:?} {speed} m/s {driver:?} at {origin} m");
+                    assert_eq!(s.on_deck_in_window, w.on_deck_in_window, "{what}");
+                    let early = w.left_deck_at_s.is_some_and(|t| t < w.window_start_s);
+                    if early && speed > 0.0 && driver.is_none() {
+                        left += 1;
+                        assert_eq!(s.end, RunEnd::LeftDeck, "{what}");
+                        assert!(!s.on_deck_in_window, "{what}");
+                        assert!(s.steps < w.steps, "{what}");
+                        assert_eq!(s.left_deck_at_s, w.left_deck_at_s, "{what}");
+                        assert_eq!(s.ended_at_s, w.left_deck_at_s.unwrap(), "{what}");
+                        assert_eq!(s.max_lateral_displacement_window.value, 0.0, "{what}");
+                    } else {
+                        assert_eq!(s, w, "{what}");
+                    }
+                }
+            }
+        }
+    }
+    // Both directions, the three classes, from just inside the exit.
+    assert_eq!(left, 6);
+}
+
 /// `measures: window` ends a run at the last step of its window; the window's measures are
 /// those of the whole run, bit for bit (the same steps up to there), and the summary says
 /// where and why the run ended.

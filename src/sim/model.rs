@@ -81,6 +81,9 @@ pub(super) struct Constants {
     pub(super) window: (f64, f64),
     /// Why the run ends after `n_steps`.
     pub(super) end: RunEnd,
+    /// The run also ends when its vehicle left the deck before the window opened
+    /// (`Measures::WindowOnDeck`, a vehicle that holds a speed > 0).
+    pub(super) end_when_off_deck: bool,
 }
 
 /// Per-step quantities kept for the recorder and the summary.
@@ -286,7 +289,7 @@ impl<'a> Simulation<'a> {
             SummaryWindow::Explicit { start_s, end_s } => (start_s, end_s),
         };
         let (n_steps, end) = match scenario.measures {
-            Measures::Window => {
+            Measures::Window | Measures::WindowOnDeck => {
                 let last = last_step_in_window(scenario.start_time_s, dt, window.1, n_steps);
                 if last < n_steps {
                     (last, RunEnd::WindowOver)
@@ -329,6 +332,9 @@ impl<'a> Simulation<'a> {
             static_load_n,
             window,
             end,
+            end_when_off_deck: scenario.measures == Measures::WindowOnDeck
+                && speed > 0.0
+                && scenario.driver.is_none(),
         };
 
         let recorder = history.map(|h| {
@@ -393,9 +399,18 @@ impl<'a> Simulation<'a> {
         (self.step, self.k.n_steps)
     }
 
-    /// Whether every step has been taken.
+    /// Whether every step has been taken (or the vehicle left the deck before its
+    /// window, where only that window on the bridge was asked).
     pub fn is_done(&self) -> bool {
-        self.step >= self.k.n_steps
+        self.step >= self.k.n_steps || self.left_deck_before_window()
+    }
+
+    fn left_deck_before_window(&self) -> bool {
+        self.k.end_when_off_deck
+            && self
+                .tally
+                .left_deck_at_s
+                .is_some_and(|t| t < self.k.window.0)
     }
 
     /// Advances up to `steps` steps; returns false once the run is complete.
@@ -888,7 +903,9 @@ impl<'a> Simulation<'a> {
             final_chainage_m: x_cg,
             steps: self.step,
             ended_at_s: self.k.start_time_s + self.step as f64 * self.k.dt_s,
-            end: if self.is_done() {
+            end: if self.left_deck_before_window() {
+                RunEnd::LeftDeck
+            } else if self.is_done() {
                 self.k.end
             } else {
                 RunEnd::EndOfRun

@@ -288,6 +288,9 @@ pub enum RunEnd {
     /// Only the window's measures were asked (`measures: window`) and the window was
     /// over: nothing after it can change them.
     WindowOver,
+    /// Only the window's measures of a vehicle on the bridge were asked (`measures:
+    /// window_on_deck`) and the vehicle left the deck before its window opened.
+    LeftDeck,
 }
 
 /// Everything one run produces.

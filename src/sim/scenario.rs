@@ -75,6 +75,13 @@ pub enum Measures {
     /// The measures of the summary window (the headline, the margins, the ranking): the
     /// run ends at the window's end, and its whole-run peaks cover the run up to there.
     Window,
+    /// The window's measures of a vehicle on the bridge: as `window`, and a moving
+    /// vehicle (intended speed > 0, no braking driver) that leaves the deck before its
+    /// window opens ends there (`end: left_deck`). Such a run is `on_deck_in_window:
+    /// false`, as it would be run to the window's end (its wheels hold its speed: it does
+    /// not come back), and its window measures are those of no step (0): an event's
+    /// assessment, which ranks only the vehicles on the deck, runs so.
+    WindowOnDeck,
 }
 
 /// One vehicle run.

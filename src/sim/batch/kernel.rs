@@ -179,6 +179,8 @@ pub(super) struct Lanes<S: Simd> {
     window_start_s: F<S>,
     window_end_s: F<S>,
     n_steps: F<S>,
+    /// 1 where the run ends once its vehicle left the deck before its window.
+    end_when_off_deck: F<S>,
     // State.
     pub(super) step: F<S>,
     along_m: F<S>,
@@ -240,6 +242,7 @@ impl<S: Simd> Lanes<S> {
             window_start_s: z,
             window_end_s: z,
             n_steps: z,
+            end_when_off_deck: z,
             step: z,
             along_m: z,
             across_m: z,
@@ -281,7 +284,10 @@ impl<S: Simd> Lanes<S> {
     /// Lanes whose run has taken all its steps.
     #[inline(always)]
     pub(super) fn done(&self) -> M<S> {
-        self.step.ge(self.n_steps)
+        // `Simulation::is_done`: a NaN (not left) compares false.
+        let left_before_window =
+            flag(self.end_when_off_deck).and(self.left_deck_at_s.0.lt(self.window_start_s));
+        self.step.ge(self.n_steps).or(left_before_window)
     }
 
     /// Puts run `sim` (just set up, at step 0) into lane `i`.
@@ -305,6 +311,10 @@ impl<S: Simd> Lanes<S> {
         set(&mut self.window_start_s, k.window.0);
         set(&mut self.window_end_s, k.window.1);
         set(&mut self.n_steps, k.n_steps as f64);
+        set(
+            &mut self.end_when_off_deck,
+            f64::from(u8::from(k.end_when_off_deck)),
+        );
         set(&mut self.step, sim.step as f64);
         set(&mut self.along_m, st.along_m);
         set(&mut self.across_m, st.across_m);

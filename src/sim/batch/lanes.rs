@@ -219,6 +219,14 @@ impl<S: Simd> M<S> {
     }
 
     #[inline(always)]
+    pub(crate) fn or(self, o: Self) -> Self {
+        M {
+            s: self.s,
+            m: each!(self.s, or_m64s, self.m, o.m),
+        }
+    }
+
+    #[inline(always)]
     #[allow(clippy::should_implement_trait)]
     pub(crate) fn not(self) -> Self {
         M {

@@ -166,7 +166,12 @@ pub fn traffic_runs(traffic: &StoredTraffic, measures: Measures) -> Vec<TrafficR
             let mut s = Scenario::new(vehicle, Origin::ChainageM(run.chainage_m), run.speed_m_s);
             s.travel = run.travel;
             s.lane_offset_m = run.lane_offset_m;
-            s.measures = measures;
+            // Vehicles off the bridge in their window are only listed: a run that left
+            // the deck before its window opened can end there (the same answer, sooner).
+            s.measures = match measures {
+                Measures::Window => Measures::WindowOnDeck,
+                other => other,
+            };
             Some(TrafficRun {
                 label: given.label.clone().unwrap_or_default(),
                 class: match &given.vehicle {
