@@ -258,6 +258,14 @@ fn an_event_becomes_advice_pushed_signed_and_retried() {
     let third = next(&r, Duration::from_secs(30));
     assert_eq!(third.header("webhook-id"), first.header("webhook-id"));
     check_signature(&third, &secret);
+    let none = c
+        .post(s.url(&format!(
+            "/v1/webhooks/{sub_id}/deliveries/dlv_none/redeliver"
+        )))
+        .send()
+        .unwrap();
+    assert_eq!(none.status().as_u16(), 404);
+    assert!(none.text().unwrap().contains("no delivery dlv_none"));
 
     // The stream replays the feed for a browser holding a token.
     let (code, token) = post(&c, &s, "/v1/stream/tokens", &json!({}));

@@ -112,6 +112,26 @@ fn wait_for_runs(db: &Db, id: &str, runs: i64) {
 
 /// Every run of the study through the API, paged: each index 0..500 exactly once, and
 /// the stored rows agree.
+/// The pid of a worker process holding a running shard of job `id` (the first shard).
+fn holder(db: &Db, id: &str) -> Option<i64> {
+    let holders: Vec<(i64,)> = query(
+        db,
+        "SELECT w.pid FROM shards s JOIN workers w ON w.id = s.worker_id
+         WHERE s.job_id = $1 AND s.state = 'running' ORDER BY s.id",
+        id,
+    );
+    holders.first().map(|h| h.0)
+}
+
+/// SIGKILLs the test's worker process `pid` (no clean-up), which must be one of them.
+fn kill_worker(workers: &mut [Option<Server>], pid: i64) {
+    let victim = workers
+        .iter_mut()
+        .find(|w| w.as_ref().is_some_and(|w| i64::from(w.child.id()) == pid))
+        .expect("the holder is one of the test's workers");
+    victim.take().unwrap().kill();
+}
+
 fn assert_every_run_once(c: &Client, api: &Server, db: &Db, id: &str, shards: i64) -> Vec<Value> {
     let mut runs = Vec::new();
     let mut after = -1;
@@ -192,18 +212,8 @@ fn one_api_and_three_workers_complete_a_500_run_study_through_a_worker_kill() {
 
     // Mid-study: kill (SIGKILL, no clean-up) a worker that holds a shard.
     wait_for_runs(&db, &id, 60);
-    let holders: Vec<(i64, i64)> = query(
-        &db,
-        "SELECT w.pid, s.id FROM shards s JOIN workers w ON w.id = s.worker_id
-         WHERE s.job_id = $1 AND s.state = 'running' ORDER BY s.id",
-        &id,
-    );
-    let (pid, _) = *holders.first().expect("a worker holds a shard mid-study");
-    let victim = workers
-        .iter_mut()
-        .find(|w| w.as_ref().is_some_and(|w| i64::from(w.child.id()) == pid))
-        .expect("the holder is one of the test's workers");
-    victim.take().unwrap().kill();
+    let pid = holder(&db, &id).expect("a worker holds a shard mid-study");
+    kill_worker(&mut workers, pid);
     // What the worker held when it died: the shard found above, or the next one if it
     // finished that one in between, or none if it died between two.
     let interrupted: Vec<(i64,)> = query(
@@ -506,13 +516,7 @@ fn an_event_is_delivered_once_per_subscription_through_a_worker_kill() {
     // Kill the worker holding the bridge's shard once it runs.
     let start = Instant::now();
     let pid = loop {
-        let holders: Vec<(i64,)> = query(
-            &db,
-            "SELECT w.pid FROM shards s JOIN workers w ON w.id = s.worker_id
-             WHERE s.job_id = $1 AND s.state = 'running'",
-            &id,
-        );
-        if let Some(&(pid,)) = holders.first() {
+        if let Some(pid) = holder(&db, &id) {
             break pid;
         }
         assert!(
@@ -522,11 +526,7 @@ fn an_event_is_delivered_once_per_subscription_through_a_worker_kill() {
         std::thread::sleep(Duration::from_millis(20));
     };
     std::thread::sleep(Duration::from_millis(300));
-    let victim = workers
-        .iter_mut()
-        .find(|w| w.as_ref().is_some_and(|w| i64::from(w.child.id()) == pid))
-        .expect("the holder is one of the test's workers");
-    victim.take().unwrap().kill();
+    kill_worker(&mut workers, pid);
     let (state, _) = job_state(&db, &id);
     assert_eq!(state, "running", "the kill landed mid-assessment");
 

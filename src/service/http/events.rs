@@ -567,14 +567,7 @@ pub async fn get_event(
             }
         })
         .collect();
-    let delivered = state
-        .shared
-        .store
-        .events_to_record()
-        .await?
-        .iter()
-        .all(|e| *e != id)
-        && job.state.is_final();
+    let delivered = job.state.is_final() && state.shared.store.event_recorded(&tenant, &id).await?;
     Ok(Json(EventOut {
         origin_time: request.origin_time,
         station: request.station,

@@ -12,6 +12,7 @@ use super::error::ApiError;
 use super::state::{json_error, ApiState};
 use crate::service::webhooks::signing::{new_secret, secret_key};
 use crate::service::webhooks::ssrf::check_url;
+use crate::service::webhooks::Redelivery;
 use crate::service::webhooks::{Delivery, Subscription, EVENT_TYPES};
 
 /// Most subscriptions per tenant.
@@ -287,29 +288,21 @@ pub async fn redeliver(
     Path((id, delivery)): Path<(String, String)>,
 ) -> Result<Response, ApiError> {
     owned(&state, &tenant, &id).await?;
-    if state
+    match state
         .shared
         .store
         .redeliver(&tenant, &id, &delivery)
         .await?
     {
-        state.shared.webhook_wake.notify_one();
-        return Ok(StatusCode::ACCEPTED.into_response());
-    }
-    let exists = state
-        .shared
-        .store
-        .deliveries(&id, 100)
-        .await?
-        .iter()
-        .any(|d| d.id == delivery);
-    if exists {
-        Err(ApiError::Conflict(format!(
+        Redelivery::Queued => {
+            state.shared.webhook_wake.notify_one();
+            Ok(StatusCode::ACCEPTED.into_response())
+        }
+        Redelivery::InFlight => Err(ApiError::Conflict(format!(
             "delivery {delivery} has an attempt in flight"
-        )))
-    } else {
-        Err(ApiError::NotFound(format!(
+        ))),
+        Redelivery::NotFound => Err(ApiError::NotFound(format!(
             "no delivery {delivery} of subscription {id}"
-        )))
+        ))),
     }
 }

@@ -352,6 +352,20 @@ impl Store {
         .await
     }
 
+    /// Whether the outcome of the tenant's event `id` is recorded (its feed entry, the
+    /// advice and the deliveries are written together).
+    pub async fn event_recorded(&self, tenant: &str, id: &str) -> Result<bool, sqlx::Error> {
+        let found: Option<String> = sqlx::query_scalar(
+            "SELECT id FROM feed WHERE tenant = $1 AND dedupe_key IN ($2, $3) LIMIT 1",
+        )
+        .bind(tenant)
+        .bind(format!("event.assessed:{id}"))
+        .bind(format!("event.failed:{id}"))
+        .fetch_optional(self.pool())
+        .await?;
+        Ok(found.is_some())
+    }
+
     /// Event jobs that succeeded or failed but whose outcome was not recorded (the
     /// process ended between the two): what the sweeper records.
     pub async fn events_to_record(&self) -> Result<Vec<String>, sqlx::Error> {

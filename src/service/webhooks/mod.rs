@@ -117,6 +117,17 @@ pub struct Attempt {
     pub trigger: String,
 }
 
+/// What a redelivery request found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Redelivery {
+    /// The delivery is pending again, due now.
+    Queued,
+    /// An attempt is in flight: nothing changed.
+    InFlight,
+    /// No such delivery of this subscription and tenant.
+    NotFound,
+}
+
 /// A delivery of one feed entry to one subscription.
 #[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
 pub struct Delivery {
@@ -353,13 +364,13 @@ impl Store {
     }
 
     /// Asks for a delivery to be made again now (whatever its state): its next attempt
-    /// is `manual`. False when the tenant has no such delivery.
+    /// is `manual`; unless an attempt is in flight, or the tenant has no such delivery.
     pub async fn redeliver(
         &self,
         tenant: &str,
         subscription: &str,
         delivery: &str,
-    ) -> Result<bool, sqlx::Error> {
+    ) -> Result<Redelivery, sqlx::Error> {
         let mut tx = self.pool().begin().await?;
         let done = sqlx::query(&format!(
             "UPDATE webhook_deliveries SET state = 'pending', next_attempt_ms = {now}, lease_expires_ms = NULL,
@@ -372,11 +383,26 @@ impl Store {
         .bind(delivery)
         .execute(&mut *tx)
         .await?;
-        if done.rows_affected() == 1 {
+        let outcome = if done.rows_affected() == 1 {
             self.notify(&mut *tx, CHANNEL, "").await?;
-        }
+            Redelivery::Queued
+        } else {
+            let exists: Option<String> = sqlx::query_scalar(
+                "SELECT id FROM webhook_deliveries WHERE tenant = $1 AND subscription_id = $2 AND id = $3",
+            )
+            .bind(tenant)
+            .bind(subscription)
+            .bind(delivery)
+            .fetch_optional(&mut *tx)
+            .await?;
+            if exists.is_some() {
+                Redelivery::InFlight
+            } else {
+                Redelivery::NotFound
+            }
+        };
         tx.commit().await?;
-        Ok(done.rows_affected() == 1)
+        Ok(outcome)
     }
 
     /// The database clock [ms since 1970].
