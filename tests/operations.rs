@@ -605,3 +605,65 @@ fn tenants_do_not_see_each_others_operations() {
     assert_eq!(r.status().as_u16(), 409);
     s.kill();
 }
+
+/// An event's links answer (its progress stream, its cancellation), and an event posted
+/// by mistake is cancelled before it is assessed: no advice, no delivery.
+#[test]
+fn an_event_posted_by_mistake_is_cancelled_and_its_links_answer() {
+    let db = Db::new(Backend::Sqlite).unwrap();
+    let s = Server::start(&db, &[]);
+    let c = client();
+    // 600 vehicles to the record's end: seconds of work, in which the cancel lands.
+    let (code, t) = put(&c, &s, "/v1/bridges/example-viaduct/traffic", &traffic(600));
+    assert_eq!(code, 200, "{t}");
+    let body = json!({"ground_motions": ["example-viaduct-record"], "origin_time": "2026-12-18T00:00:00Z", "measures": "whole_run"});
+    let (code, job) = post(&c, &s, "/v1/events", &body);
+    assert_eq!(code, 202, "{job}");
+    let id = job["id"].as_str().unwrap();
+    let cancel = job["links"]["cancel"].as_str().unwrap();
+    assert_eq!(cancel, format!("/v1/events/{id}/cancel"));
+    let (code, cancelled) = post(&c, &s, cancel, &json!({}));
+    assert_eq!(code, 202, "{cancelled}");
+    let start = Instant::now();
+    let event = loop {
+        let e = get_json(&c, &s, format!("/v1/events/{id}"));
+        if e["event"]["finished_at"] != Value::Null {
+            break e;
+        }
+        assert!(start.elapsed() < Duration::from_secs(30), "not ended: {e}");
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    assert_eq!(event["event"]["state"], "cancelled", "{event}");
+    assert_eq!(event["bridges"][0]["state"], "cancelled", "{event}");
+    assert_eq!(event["delivered"], false);
+    let status = get_json(&c, &s, "/v1/bridges/example-viaduct/status");
+    assert_eq!(status["level"], Value::Null, "{status}");
+    // The progress stream of an ended job: its state, then the end of the stream.
+    let events = job["links"]["events"].as_str().unwrap();
+    let r = c.get(s.url(events)).send().unwrap();
+    assert_eq!(r.status().as_u16(), 200);
+    assert!(r.headers()["content-type"]
+        .to_str()
+        .unwrap()
+        .starts_with("text/event-stream"));
+    let text = r.text().unwrap();
+    assert!(text.contains("\"state\":\"cancelled\""), "{text}");
+    // Neither link exists for what is not an event.
+    let r = c.post(s.url("/v1/events/nope/cancel")).send().unwrap();
+    assert_eq!(r.status().as_u16(), 404);
+    s.kill();
+
+    // An event that has ended cannot be cancelled.
+    let s = Server::start(&db, &[]);
+    let body = json!({"ground_motions": ["example-viaduct-record"], "origin_time": "2026-12-18T00:00:00Z"});
+    let (code, job) = post(&c, &s, "/v1/events", &body);
+    assert_eq!(code, 202, "{job}");
+    let id = job["id"].as_str().unwrap().to_owned();
+    wait_event(&c, &s, &id);
+    let r = c
+        .post(s.url(&format!("/v1/events/{id}/cancel")))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 409);
+    s.kill();
+}

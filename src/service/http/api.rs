@@ -123,6 +123,8 @@ fn json_routes() -> OpenApiRouter<ApiState> {
         .routes(routes!(in_service::bridge_status))
         .routes(routes!(events::get_event))
         .routes(routes!(events::get_event_bridge))
+        .routes(routes!(events::event_events))
+        .routes(routes!(events::cancel_event))
         .routes(routes!(
             events::get_policy,
             events::put_policy,

@@ -10,13 +10,13 @@ use serde::{Deserialize, Serialize};
 
 use super::auth::Tenant;
 use super::error::ApiError;
-use super::state::{enqueue, job_out, json_error, ApiState, JobOut};
+use super::state::{cancel_job, enqueue, find_kind, job_out, json_error, ApiState, JobOut};
 use super::uploads::{read_motion_files, uploads, DeckAxesMeasures, GroundMotionQuery};
 use crate::operations::{Policy, PolicySpec, RecordIntensity};
 use crate::service::jobs::kinds::event::{
     BridgeOutcome, EventBridge, EventJob, RecordChoice, TrafficRef,
 };
-use crate::service::store::{now_rfc3339, parse_rfc3339, InputTable, NewJob};
+use crate::service::store::{now_rfc3339, parse_rfc3339, InputTable, JobState, NewJob};
 use crate::sim::Measures;
 
 /// Most records one event may name.
@@ -103,7 +103,8 @@ pub struct EventBridgeOut {
     pub bridge: String,
     /// Its name.
     pub name: String,
-    /// `queued` (not assessed yet), `assessed` or `failed`.
+    /// `queued` (not assessed yet), `assessed`, `failed`, or `cancelled` (the event was
+    /// cancelled before this bridge was assessed).
     pub state: String,
     /// Its outcome when assessed or failed; `vehicles` holds the ten of smallest margin
     /// (the whole ranking: `ranking`).
@@ -543,6 +544,12 @@ pub async fn get_event(
         .into_iter()
         .filter_map(|(i, s)| Some((i, serde_json::from_str(&s).ok()?)))
         .collect();
+    // A bridge without an outcome yet: waiting, or never to be assessed.
+    let pending = match job.state {
+        JobState::Cancelled => "cancelled",
+        JobState::Failed => "failed",
+        _ => "queued",
+    };
     let bridges = request
         .bridges
         .iter()
@@ -557,7 +564,7 @@ pub async fn get_event(
                 name: b.name.clone(),
                 state: outcome
                     .as_ref()
-                    .map_or_else(|| "queued".to_owned(), |o| o.state.clone()),
+                    .map_or_else(|| pending.to_owned(), |o| o.state.clone()),
                 outcome: outcome.map(|mut o| {
                     o.vehicles.truncate(10);
                     o
@@ -576,6 +583,41 @@ pub async fn get_event(
         delivered,
         event: job_out(job),
     }))
+}
+
+/// `GET /v1/events/{id}/events`: the event job's state and progress (bridges assessed
+/// of all) as Server-Sent Events, as for every job.
+#[utoipa::path(get, path = "/v1/events/{id}/events", tag = "events",
+    params(("id" = String, Path, description = "The event's id")),
+    responses(
+        (status = 200, description = "Server-Sent Events: `state` and `progress` events, each a JobOut as JSON (`runs_done` of `runs_total` bridges), from the job's state now to its end", content_type = "text/event-stream", body = String),
+        (status = 404, description = "No such event", body = super::openapi::Problem, content_type = "application/problem+json"),
+    ))]
+pub async fn event_events(
+    State(state): State<ApiState>,
+    Tenant(tenant): Tenant,
+    Path(id): Path<String>,
+) -> Result<Response, ApiError> {
+    let job = find_kind(&state, &id, &tenant, "event").await?;
+    super::runs::job_events(&state, job).await
+}
+
+/// `POST /v1/events/{id}/cancel`: stops an event posted by mistake. Bridges not yet
+/// assessed are not; a cancelled event gives no advice and is not delivered.
+#[utoipa::path(post, path = "/v1/events/{id}/cancel", tag = "events",
+    params(("id" = String, Path, description = "The event's id")),
+    responses(
+        (status = 202, description = "Cancellation asked; the event as it is now", body = JobOut),
+        (status = 404, description = "No such event", body = super::openapi::Problem, content_type = "application/problem+json"),
+        (status = 409, description = "The event has already ended", body = super::openapi::Problem, content_type = "application/problem+json"),
+    ))]
+pub async fn cancel_event(
+    State(state): State<ApiState>,
+    Tenant(tenant): Tenant,
+    Path(id): Path<String>,
+) -> Result<Response, ApiError> {
+    let job = find_kind(&state, &id, &tenant, "event").await?;
+    cancel_job(&state, job).await
 }
 
 /// `GET /v1/events/{id}/bridges/{bridge}`: one bridge's whole outcome.

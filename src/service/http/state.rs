@@ -264,6 +264,7 @@ pub(crate) async fn find_kind(
     let what = |k: &str| match k {
         "study" => "study",
         "deck_response" => "deck-response job",
+        "event" => "event",
         _ => "simulation",
     };
     let job = state
