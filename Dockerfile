@@ -13,7 +13,10 @@ COPY tests tests
 RUN cargo build --release --locked --bin quakedrive
 
 FROM debian:bookworm-slim
+# The data directory exists in the image, owned by the service user: a volume mounted
+# there starts as a copy of it (its owner included), so the non-root service can write.
 RUN useradd --system --uid 10001 --home-dir /var/lib/quakedrive --create-home quakedrive \
+    && install -d -o quakedrive -g quakedrive -m 0750 /var/lib/quakedrive/data \
     && apt-get update && apt-get install -y --no-install-recommends curl ca-certificates \
     && rm -rf /var/lib/apt/lists/*
 COPY --from=build /src/target/release/quakedrive /usr/local/bin/quakedrive

@@ -1184,6 +1184,24 @@ fn collections_page_filter_and_delete_alike(backend: Backend) {
     let page = get_json(&c, &s, format!("/v1/simulations?limit=2&after={next}"));
     assert_eq!(page["items"].as_array().unwrap().len(), 1, "{page}");
     assert!(page["next_after"].is_null());
+    // Newest first, paged the same way.
+    let ids = |page: &Value| -> Vec<String> {
+        page["items"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|j| j["id"].as_str().unwrap().to_owned())
+            .collect()
+    };
+    let newest = get_json(&c, &s, "/v1/simulations?limit=2&order=newest_first");
+    assert_eq!(ids(&newest), [sims[2].clone(), sims[1].clone()], "{newest}");
+    let next = newest["next_after"].as_str().unwrap();
+    let rest = get_json(
+        &c,
+        &s,
+        format!("/v1/simulations?limit=2&order=newest_first&after={next}"),
+    );
+    assert_eq!(ids(&rest), [sims[0].clone()], "{rest}");
     // Filters: kind on /v1/jobs, state, creation time.
     let all = get_json(&c, &s, "/v1/jobs");
     assert_eq!(all["items"].as_array().unwrap().len(), 4, "{all}");

@@ -186,6 +186,7 @@ pub fn router(state: ApiState) -> Router {
                     .layer(shed_beyond(state.max_uploads, "uploads")),
             )
             .merge(utoipa_swagger_ui::SwaggerUi::new("/docs").url("/openapi.json", document))
+            .merge(super::dashboard::routes())
     };
     app.fallback(unknown_route)
         .method_not_allowed_fallback(method_not_allowed)

@@ -31,6 +31,8 @@ pub struct JobFilter {
     pub created_from: Option<String>,
     /// Only jobs created before this time (RFC 3339).
     pub created_before: Option<String>,
+    /// `oldest_first` (the default) or `newest_first`; `after` pages on in that order.
+    pub order: Option<JobOrder>,
 }
 
 /// The filters of `GET /v1/jobs`: those of every job listing, and the kind.
@@ -51,6 +53,19 @@ pub struct AnyJobFilter {
     pub created_from: Option<String>,
     /// Only jobs created before this time (RFC 3339).
     pub created_before: Option<String>,
+    /// `oldest_first` (the default) or `newest_first`; `after` pages on in that order.
+    pub order: Option<JobOrder>,
+}
+
+/// The order of a job listing, by creation time.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize, utoipa::ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum JobOrder {
+    /// The oldest first (the default).
+    #[default]
+    OldestFirst,
+    /// The newest first (the latest events, say).
+    NewestFirst,
 }
 
 /// The kinds of job.
@@ -78,7 +93,7 @@ impl JobKind {
     }
 }
 
-/// A page of jobs, oldest first.
+/// A page of jobs, oldest first unless `order=newest_first` was asked.
 #[derive(Serialize, utoipa::ToSchema)]
 pub struct JobPage {
     /// The jobs.
@@ -95,33 +110,36 @@ fn time_bound(name: &str, text: Option<&str>) -> Result<Option<String>, ApiError
 }
 
 impl Store {
-    /// A page of the tenant's jobs, oldest first, after the job `after`, filtered.
-    #[allow(clippy::too_many_arguments)]
+    /// A page of the tenant's jobs in `page.1`'s order, after the job `page.0`, filtered.
     pub async fn list_jobs(
         &self,
         tenant: &str,
         kind: Option<&str>,
         state: Option<JobState>,
         created: (Option<&str>, Option<&str>),
-        after: Option<&str>,
+        page: (Option<&str>, JobOrder),
         limit: i64,
     ) -> Result<Vec<Job>, sqlx::Error> {
-        let rows = sqlx::query(
+        let (beyond, direction) = match page.1 {
+            JobOrder::OldestFirst => (">", "ASC"),
+            JobOrder::NewestFirst => ("<", "DESC"),
+        };
+        let rows = sqlx::query(&format!(
             "SELECT * FROM jobs
              WHERE tenant = $1
                AND ($2 IS NULL OR kind = $2)
                AND ($3 IS NULL OR state = $3)
                AND ($4 IS NULL OR created_at >= $4)
                AND ($5 IS NULL OR created_at < $5)
-               AND ($6 IS NULL OR (created_at, id) > (SELECT created_at, id FROM jobs WHERE id = $6 AND tenant = $1))
-             ORDER BY created_at, id LIMIT $7",
-        )
+               AND ($6 IS NULL OR (created_at, id) {beyond} (SELECT created_at, id FROM jobs WHERE id = $6 AND tenant = $1))
+             ORDER BY created_at {direction}, id {direction} LIMIT $7"
+        ))
         .bind(tenant)
         .bind(kind)
         .bind(state.map(JobState::name))
         .bind(created.0)
         .bind(created.1)
-        .bind(after)
+        .bind(page.0)
         .bind(limit)
         .fetch_all(self.pool())
         .await?;
@@ -183,7 +201,7 @@ async fn list(
             kind.map(JobKind::name),
             filter.state,
             (from.as_deref(), before.as_deref()),
-            filter.after.as_deref(),
+            (filter.after.as_deref(), filter.order.unwrap_or_default()),
             limit,
         )
         .await?;
@@ -215,7 +233,7 @@ async fn delete(
     Ok(StatusCode::NO_CONTENT.into_response())
 }
 
-const PAGE_200: &str = "A page of your jobs of this kind, oldest first; `next_after` is the cursor of the next page (null on the last)";
+const PAGE_200: &str = "A page of your jobs of this kind, oldest first (or newest first: `order=newest_first`); `next_after` is the cursor of the next page (null on the last)";
 
 /// `GET /v1/jobs`: every job of the tenant, of any kind.
 #[utoipa::path(get, path = "/v1/jobs", tag = "jobs",
@@ -235,6 +253,7 @@ pub async fn list_jobs(
         state: f.state,
         created_from: f.created_from,
         created_before: f.created_before,
+        order: f.order,
     };
     list(&state, &tenant, f.kind, rest).await
 }

@@ -5,6 +5,7 @@ pub mod api;
 pub mod auth;
 pub mod bridge_models;
 pub mod bridges;
+pub mod dashboard;
 pub mod error;
 pub mod events;
 pub mod forms;
