@@ -60,7 +60,7 @@ impl Modify for BearerKeys {
     ),
     modifiers(&BearerKeys),
     security(("api_key" = [])),
-    components(schemas(Problem, super::jobs::JobKind)),
+    components(schemas(Problem, super::jobs::JobKind, super::jobs::JobOrder)),
     tags(
         (name = "simulations", description = "Simulation jobs: submit, follow, cancel, read results"),
         (name = "keys", description = "API keys (admin keys only): list, create, revoke"),
