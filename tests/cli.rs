@@ -497,3 +497,24 @@ fn the_default_viaduct_rebuilt_from_files_gives_the_studys_answer() {
         stderr(&out)
     );
 }
+
+/// A reader that stops early (`quakedrive openapi | head`) ends the command quietly:
+/// exit 0, nothing on stderr (no panic on the closed pipe). The document is larger than
+/// a pipe's buffer, so the write meets the closed pipe whatever the timing.
+#[test]
+fn a_closed_pipe_ends_the_output_quietly() {
+    use std::io::Read;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_quakedrive"))
+        .arg("openapi")
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut head = [0u8; 64];
+    child.stdout.take().unwrap().read_exact(&mut head).unwrap();
+    // The read end is closed here (dropped with its handle).
+    let out = child.wait_with_output().unwrap();
+    assert!(head.starts_with(b"{"));
+    assert!(out.status.success(), "{:?}: {}", out.status, stderr(&out));
+    assert_eq!(stderr(&out), "");
+}

@@ -428,7 +428,7 @@ fn keys(command: KeysCommand) -> Result<(), String> {
                 &Database::from_settings(database_url, data_dir),
                 &new,
             ))?;
-            println!("{key}");
+            print_text(&key)?;
         }
         KeysCommand::List {
             data_dir,
@@ -439,15 +439,16 @@ fn keys(command: KeysCommand) -> Result<(), String> {
                 database_url,
                 data_dir,
             )))?;
+            let mut text = Vec::new();
             if json {
                 for k in &keys {
-                    println!("{}", serde_json::to_string(k).map_err(|e| e.to_string())?);
+                    text.push(serde_json::to_string(k).map_err(|e| e.to_string())?);
                 }
             } else {
-                println!("id\tname\ttenant\tadmin\tcreated\tlast used\texpires\trevoked");
+                text.push("id\tname\ttenant\tadmin\tcreated\tlast used\texpires\trevoked".into());
                 let or_dash = |t: &Option<String>| t.clone().unwrap_or_else(|| "-".into());
                 for k in &keys {
-                    println!(
+                    text.push(format!(
                         "{}\t{}\t{}\t{}\t{}\t{}\t{}\t{}",
                         k.id,
                         k.name,
@@ -457,9 +458,10 @@ fn keys(command: KeysCommand) -> Result<(), String> {
                         or_dash(&k.last_used_at),
                         or_dash(&k.expires_at),
                         or_dash(&k.revoked_at)
-                    );
+                    ));
                 }
             }
+            print_text(&text.join("\n"))?;
         }
         KeysCommand::Revoke {
             data_dir,
@@ -470,13 +472,13 @@ fn keys(command: KeysCommand) -> Result<(), String> {
                 &Database::from_settings(database_url, data_dir),
                 &id,
             ))?;
-            println!(
+            print_text(&format!(
                 "revoked key {} ({}, tenant {}) at {}",
                 info.id,
                 info.name,
                 info.tenant,
                 info.revoked_at.unwrap_or_default()
-            );
+            ))?;
         }
     }
     Ok(())
@@ -597,8 +599,7 @@ fn parse_units(text: &str) -> Result<AccelUnits, String> {
 /// Writes `text` to `out`, or to stdout for `-`.
 fn write_out(out: &Path, text: &str) -> Result<(), String> {
     if out.as_os_str() == "-" {
-        println!("{text}");
-        Ok(())
+        print_text(text)
     } else {
         std::fs::write(out, text).map_err(|e| format!("{}: {e}", out.display()))
     }
@@ -729,8 +730,19 @@ struct SummaryOut {
 
 fn print_json<T: serde::Serialize>(value: &T) -> Result<(), String> {
     let text = serde_json::to_string_pretty(value).map_err(|e| e.to_string())?;
-    println!("{text}");
-    Ok(())
+    print_text(&text)
+}
+
+/// Writes `text` and a newline to stdout. A reader that stopped early (`| head`) is not
+/// an error: the command ends quietly, as command-line tools do on SIGPIPE (Rust ignores
+/// the signal, so the write fails instead, and `println!` would panic).
+fn print_text(text: &str) -> Result<(), String> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    match writeln!(out, "{text}").and_then(|()| out.flush()) {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        other => other.map_err(|e| format!("stdout: {e}")),
+    }
 }
 
 fn run(cli: Cli) -> Result<(), String> {
@@ -748,16 +760,10 @@ fn run(cli: Cli) -> Result<(), String> {
             match out {
                 Some(path) => std::fs::write(&path, text + "\n")
                     .map_err(|e| format!("{}: {e}", path.display())),
-                None => {
-                    println!("{text}");
-                    Ok(())
-                }
+                None => print_text(&text),
             }
         }
-        Command::Openapi => {
-            print!("{}", crate::service::api::document_json());
-            Ok(())
-        }
+        Command::Openapi => print_text(crate::service::api::document_json().trim_end()),
         Command::Keys { command } => keys(command),
         Command::Serve(args) => {
             let ServeArgs {
