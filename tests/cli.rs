@@ -518,3 +518,50 @@ fn a_closed_pipe_ends_the_output_quietly() {
     assert!(out.status.success(), "{:?}: {}", out.status, stderr(&out));
     assert_eq!(stderr(&out), "");
 }
+
+/// One vehicle file format for the command line and the service: what `presets` writes
+/// (a list, one picked as FILE#NAME), and the body of `POST /v1/vehicles` with a `base`.
+#[test]
+fn the_files_presets_writes_and_the_services_vehicle_bodies_are_vehicles() {
+    let dir = tempfile::tempdir().unwrap();
+    let presets = quakedrive(&["presets"]);
+    assert!(presets.status.success());
+    let list = dir.path().join("presets.json");
+    std::fs::write(&list, &presets.stdout).unwrap();
+    let run = |vehicle: &str| {
+        quakedrive(&[
+            "demo",
+            "--vehicle",
+            vehicle,
+            "--speed",
+            "14",
+            "--duration",
+            "2",
+        ])
+    };
+    let bus = json(&run(&format!("{}#bus", list.display())));
+    assert_eq!(bus, json(&run("bus")), "the listed bus is the preset");
+    let out = run(list.to_str().unwrap());
+    assert!(!out.status.success());
+    assert!(
+        stderr(&out).contains("a list of 3 vehicles (car, bus, truck): name one, as FILE#car"),
+        "{}",
+        stderr(&out)
+    );
+    let body = dir.path().join("heavy-bus.json");
+    std::fs::write(
+        &body,
+        r#"{"name": "heavy-bus", "base": "bus", "params": {"body_mass_kg": 15000.0}}"#,
+    )
+    .unwrap();
+    let heavy = run(body.to_str().unwrap());
+    assert!(heavy.status.success(), "{}", stderr(&heavy));
+    assert_ne!(json(&heavy), bus, "a heavier bus moves otherwise");
+    std::fs::write(&body, r#"{"name": "x", "base": "tram", "params": {}}"#).unwrap();
+    let out = run(body.to_str().unwrap());
+    assert!(
+        stderr(&out).contains("heavy-bus.json.base: no vehicle `tram`"),
+        "{}",
+        stderr(&out)
+    );
+}

@@ -522,7 +522,9 @@ impl From<GroundFlags> for GroundArgs {
 /// The scenario and the solver settings.
 #[derive(Args)]
 struct RunArgs {
-    /// car, bus, truck, or a JSON file with custom vehicle parameters (see `presets`).
+    /// car, bus, truck, or a vehicle JSON file: every parameter (as `presets` prints
+    /// them), `{"name", "base", "params"}` as `POST /v1/vehicles` takes, or a list with
+    /// one picked as FILE#NAME (`quakedrive presets > v.json`, then `v.json#bus`).
     #[arg(long, default_value = "car")]
     vehicle: String,
     /// Intended speed [m/s], 0 to 40.
@@ -617,14 +619,24 @@ fn parse_format(text: &str) -> Result<MotionFormat, String> {
     MotionFormat::parse(text)
 }
 
+/// `--vehicle`: a preset's name, or a vehicle document (`input::vehicle`: every
+/// parameter, the service's `{"name", "base", "params"}`, or a list such as `presets`
+/// prints, one picked as `FILE#NAME`).
 fn vehicle_from_arg(arg: &str) -> Result<VehicleParams, String> {
     if let Some(p) = Preset::from_name(arg) {
         return Ok(VehicleParams::preset(p));
     }
-    let bytes = load::read_file(std::path::Path::new(arg)).map_err(|e| {
+    let (path, pick) = match arg.rsplit_once('#') {
+        Some((path, name)) if !std::path::Path::new(arg).exists() => (path, Some(name)),
+        _ => (arg, None),
+    };
+    let bytes = load::read_file(std::path::Path::new(path)).map_err(|e| {
         format!("--vehicle: `{arg}` is not car, bus or truck, and not a readable file ({e})")
     })?;
-    serde_json::from_slice(&bytes).map_err(|e| format!("{arg}: not a vehicle JSON document: {e}"))
+    let document: serde_json::Value = serde_json::from_slice(&bytes)
+        .map_err(|e| format!("{path}: not a vehicle JSON document: {e}"))?;
+    let presets = |name: &str| Preset::from_name(name).map(VehicleParams::preset);
+    crate::input::vehicle::read(&document, pick, &presets).map_err(|e| format!("{path}{e}"))
 }
 
 impl RunArgs {

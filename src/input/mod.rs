@@ -15,6 +15,7 @@ pub(crate) mod fuzz;
 pub mod modal;
 pub mod modal_report;
 pub mod motion;
+pub mod vehicle;
 
 use serde::{Deserialize, Serialize};
 use thiserror::Error;

@@ -57,22 +57,6 @@ fn preset_out(p: Preset) -> VehicleOut {
     }
 }
 
-/// RFC 7396: objects merge key by key, `null` removes, anything else replaces.
-fn merge_patch(target: &mut serde_json::Value, patch: &serde_json::Value) {
-    match (target, patch) {
-        (serde_json::Value::Object(t), serde_json::Value::Object(p)) => {
-            for (k, v) in p {
-                if v.is_null() {
-                    t.remove(k);
-                } else {
-                    merge_patch(t.entry(k.clone()).or_insert(serde_json::Value::Null), v);
-                }
-            }
-        }
-        (t, p) => *t = p.clone(),
-    }
-}
-
 impl Store {
     /// Stores a custom vehicle; `None` when the tenant already has one of that name.
     pub async fn put_vehicle(
@@ -291,7 +275,7 @@ pub async fn create_vehicle(
                 .ok_or_else(|| ApiError::BadRequest(format!("base: no vehicle `{base}`")))?;
             let mut merged =
                 serde_json::to_value(base_params).map_err(|e| ApiError::Internal(e.to_string()))?;
-            merge_patch(&mut merged, &new.params);
+            crate::input::vehicle::merge_patch(&mut merged, &new.params);
             merged
         }
     };
@@ -341,26 +325,5 @@ pub async fn delete_vehicle(
         Ok(StatusCode::NO_CONTENT.into_response())
     } else {
         Err(ApiError::NotFound(format!("no vehicle {id}")))
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::merge_patch;
-    use serde_json::json;
-
-    #[test]
-    fn merge_patch_follows_rfc_7396() {
-        // The RFC's own example (section 3).
-        let mut target = json!({"title": "Goodbye!", "author": {"givenName": "John", "familyName": "Doe"},
-                                "tags": ["example", "sample"], "content": "This will be unchanged"});
-        let patch = json!({"title": "Hello!", "phoneNumber": "+01-123-456-7890",
-                           "author": {"familyName": null}, "tags": ["example"]});
-        merge_patch(&mut target, &patch);
-        assert_eq!(
-            target,
-            json!({"title": "Hello!", "author": {"givenName": "John"}, "tags": ["example"],
-                                   "content": "This will be unchanged", "phoneNumber": "+01-123-456-7890"})
-        );
     }
 }
