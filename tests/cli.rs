@@ -477,6 +477,21 @@ fn the_default_viaduct_rebuilt_from_files_gives_the_studys_answer() {
         "20",
     ]);
     let from_files = json(&quakedrive(&args));
+    // The JSON deck response holds its nodes: it needs no node table.
+    let mut alone = vec!["simulate"];
+    alone.extend(ground);
+    alone.extend(["--bridge", &deck, "--vehicle", "car", "--speed", "20"]);
+    assert_eq!(json(&quakedrive(&alone)), from_files);
+    let mut table_only = vec!["simulate"];
+    table_only.extend(ground);
+    table_only.extend(["--bridge", &nodes]);
+    let out = quakedrive(&table_only);
+    assert!(!out.status.success());
+    assert!(
+        stderr(&out).contains("alone, the file must be a JSON deck response"),
+        "{}",
+        stderr(&out)
+    );
     let study = serde_json::json!({"fields": ["viaduct"],
         "runs": [{"vehicle": "car", "speed_m_s": 20.0, "chainage_m": 0.0}]});
     std::fs::write(p("study.json"), study.to_string()).unwrap();

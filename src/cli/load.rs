@@ -79,15 +79,18 @@ pub struct BridgeArgs {
     pub options: DeckFileOptions,
 }
 
-/// Reads the node table and the deck response files.
+/// Reads the node table and the deck response files, or a JSON deck response alone.
 pub fn read_bridge(args: &BridgeArgs) -> Result<DeckRecording, String> {
-    let [table, responses @ ..] = args.files.as_slice() else {
-        return Err("--bridge needs the node table and at least one response file".into());
+    let (table, responses) = match args.files.as_slice() {
+        [] => return Err("--bridge needs the node table and the response files".into()),
+        // One file: a JSON deck response, which holds its nodes (the reader says what is
+        // missing for any other format).
+        [response] => (None, std::slice::from_ref(response)),
+        [table, responses @ ..] => (Some(table), responses),
     };
-    if responses.is_empty() {
-        return Err("--bridge needs at least one response file after the node table".into());
-    }
-    let table = (table.display().to_string(), read_text(table)?);
+    let table = table
+        .map(|t| Ok::<_, String>((t.display().to_string(), read_text(t)?)))
+        .transpose()?;
     let texts: Vec<(String, String)> = responses
         .iter()
         .map(|p| Ok((p.display().to_string(), read_text(p)?)))
@@ -97,13 +100,17 @@ pub fn read_bridge(args: &BridgeArgs) -> Result<DeckRecording, String> {
         .map(|(name, text)| NamedText { name, text })
         .collect();
     read_deck_files(
-        Some(NamedText {
-            name: &table.0,
-            text: &table.1,
-        }),
+        table.as_ref().map(|(name, text)| NamedText { name, text }),
         &named,
         &args.options,
     )
+    .map_err(|e| match table {
+        None if e.contains("node table") => format!(
+            "--bridge {}: {e}; alone, the file must be a JSON deck response (which holds its nodes)",
+            named[0].name
+        ),
+        _ => e,
+    })
 }
 
 /// What the command line says about the ground motion.

@@ -194,8 +194,9 @@ enum Command {
         ground: GroundFlags,
         /// Deck node table (CSV: node id, chainage) followed by the deck response files
         /// (OpenSees recorder output, one direction per file named *_X, *_Y, *_Z, or a wide
-        /// CSV, or JSON). Omit for a vehicle on the road.
-        #[arg(long, num_args = 2.., value_name = "NODES RESPONSE")]
+        /// CSV); or a JSON deck response alone (it holds its nodes: what `deck-response
+        /// --out` writes). Omit for a vehicle on the road.
+        #[arg(long, num_args = 1.., value_name = "NODES RESPONSE")]
         bridge: Vec<PathBuf>,
         /// Format of the deck response files (default: from the extension; .out and .txt
         /// are OpenSees).
