@@ -267,27 +267,20 @@ pub async fn create_vehicle(
             "name: `{name}` is a preset's name; choose another"
         )));
     }
-    let params = match &new.base {
-        None => new.params.clone(),
-        Some(base) => {
-            let base_params = named_vehicle(&state, &tenant, base)
-                .await?
-                .ok_or_else(|| ApiError::BadRequest(format!("base: no vehicle `{base}`")))?;
-            let mut merged =
-                serde_json::to_value(base_params).map_err(|e| ApiError::Internal(e.to_string()))?;
-            crate::input::vehicle::merge_patch(&mut merged, &new.params);
-            merged
-        }
+    // The same reader as the command line's `--vehicle`, with the base looked up among
+    // the presets and this tenant's vehicles first.
+    let base = match &new.base {
+        Some(b) => named_vehicle(&state, &tenant, b).await?,
+        None => None,
     };
-    let mut params = params;
-    if let Some(obj) = params.as_object_mut() {
-        obj.insert("name".into(), serde_json::Value::String(name.to_owned()));
-    }
-    let params: VehicleParams =
-        serde_json::from_value(params).map_err(|e| ApiError::BadRequest(format!("params: {e}")))?;
-    params
-        .validate()
-        .map_err(|e| ApiError::BadRequest(format!("params: {e}")))?;
+    let document = serde_json::json!({"name": name, "base": new.base, "params": new.params});
+    let params = crate::input::vehicle::read(&document, None, &|_| base.clone()).map_err(|e| {
+        // `.base: …`, `.params: …`, or `: …` for a value out of range.
+        ApiError::BadRequest(match e.strip_prefix('.') {
+            Some(place) => place.to_owned(),
+            None => format!("params{e}"),
+        })
+    })?;
     let stored = state
         .shared
         .store
