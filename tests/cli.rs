@@ -405,16 +405,24 @@ fn a_study_writes_its_plots() {
     ] {
         let svg = std::fs::read_to_string(plots.join(name)).unwrap();
         let doc = roxmltree::Document::parse(&svg).unwrap();
+        // The plotted lines: paths of the `points` group, one point per M or L.
         let series = doc
             .descendants()
+            .filter(|n| n.has_tag_name("path") && n.attribute("class") == Some("line"))
             .filter(|n| {
-                n.has_tag_name("polyline")
-                    && n.attribute("points")
-                        .is_some_and(|p| p.split_whitespace().count() == points)
+                n.attribute("d")
+                    .is_some_and(|d| d.matches(['M', 'L']).count() == points)
             })
             .count();
-        assert!(series >= lines, "{name}: {series} lines");
-        assert!(svg.contains("truck — bundled example"), "{name}");
+        assert_eq!(series, lines, "{name}: {series} lines");
+        assert!(
+            svg.contains("— bundled example</text>"),
+            "{name}: the title names the field"
+        );
+        assert!(
+            svg.contains(">truck — from 0 m") || svg.contains(">truck — 0 m/s"),
+            "{name}"
+        );
     }
     assert!(!plots.join("pga.svg").exists());
 }
@@ -579,4 +587,126 @@ fn the_files_presets_writes_and_the_services_vehicle_bodies_are_vehicles() {
         "{}",
         stderr(&out)
     );
+}
+
+/// The commands of the README's "Using the command line", as written (the `cargo run
+/// --release --` of each line being this binary), one after the other in a fresh
+/// directory: `example-files` makes every file the later ones read.
+#[test]
+fn every_command_of_the_readmes_command_line_section_runs_as_written() {
+    let readme =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md")).unwrap();
+    let section = readme
+        .split("## Using the command line")
+        .nth(1)
+        .and_then(|s| s.split("\n## ").next())
+        .expect("the README has the section");
+    // Shell lines of its `sh` blocks, continuations joined, comments dropped.
+    let mut commands = Vec::new();
+    let mut in_block = false;
+    let mut pending = String::new();
+    for line in section.lines() {
+        if line.starts_with("```") {
+            in_block = line == "```sh";
+            continue;
+        }
+        if !in_block || line.trim_start().starts_with('#') || line.trim().is_empty() {
+            continue;
+        }
+        let code = line.split(" # ").next().unwrap().trim_end();
+        match code.strip_suffix('\\') {
+            Some(head) => pending.push_str(head),
+            None => {
+                pending.push_str(code);
+                commands.push(std::mem::take(&mut pending));
+            }
+        }
+    }
+    assert!(commands.len() >= 12, "{commands:?}");
+    let bin = env!("CARGO_BIN_EXE_quakedrive");
+    let dir = tempfile::tempdir().unwrap();
+    for command in &commands {
+        let line = command
+            .strip_prefix("cargo run --release -- ")
+            .unwrap_or_else(|| panic!("not a quakedrive command: {command}"));
+        let out = Command::new("sh")
+            .arg("-c")
+            .arg(format!("'{bin}' {line}"))
+            .current_dir(dir.path())
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "`{command}` failed: {}", stderr(&out));
+    }
+    // What the commands made.
+    for made in [
+        "example/EXAMPLE000.AT2",
+        "example/deck_accel_Z.out",
+        "presets.json",
+        "fig6.json",
+        "plots/speed.png",
+        "plots/risk-map.png",
+        "model.json",
+        "deck.json",
+        "run.csv",
+    ] {
+        assert!(dir.path().join(made).is_file(), "{made} missing");
+    }
+    let fig6: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("fig6.json")).unwrap())
+            .unwrap();
+    assert_eq!(
+        fig6["runs"].as_array().unwrap().len(),
+        321,
+        "the paper's Fig. 6: 3 x (16 + 91) runs"
+    );
+}
+
+/// The example files read back as what they were written from: the record's PGA and
+/// the deck response a run on them gives equal the bundled example's.
+#[test]
+fn the_example_files_are_the_bundled_example() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = quakedrive(&["example-files", &dir.path().display().to_string()]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert_eq!(String::from_utf8_lossy(&out.stdout).lines().count(), 11);
+    let at = |f: &str| dir.path().join(f).display().to_string();
+    let motion = json(&quakedrive(&[
+        "motion",
+        &at("EXAMPLE000.AT2"),
+        &at("EXAMPLE090.AT2"),
+        &at("EXAMPLE-UP.AT2"),
+    ]));
+    // The example is scaled to a horizontal PGA of 3.0 m/s2; AT2 holds 8 digits in g.
+    let pga = motion["pga_m_s2"].as_f64().unwrap();
+    assert!((pga - 3.0).abs() < 1e-6, "{pga}");
+    let from_files = json(&quakedrive(&[
+        "simulate",
+        "--ground",
+        &at("EXAMPLE000.AT2"),
+        &at("EXAMPLE090.AT2"),
+        &at("EXAMPLE-UP.AT2"),
+        "--axes",
+        "X=#1,Y=#2,Z=#3",
+        "--bridge",
+        &at("nodes.csv"),
+        &at("deck_accel_X.out"),
+        &at("deck_accel_Y.out"),
+        &at("deck_accel_Z.out"),
+        "--vehicle",
+        "bus",
+        "--speed",
+        "20",
+        "--origin",
+        "0",
+    ]));
+    let bundled = json(&quakedrive(&["demo", "--vehicle", "bus", "--speed", "20"]));
+    let headline = |v: &serde_json::Value| {
+        v.get("summary").unwrap_or(v)["max_lateral_displacement_window"]["value"]
+            .as_f64()
+            .unwrap_or_else(|| panic!("{v}"))
+    };
+    // 8 significant digits in the files (AT2 in g, recorder values %.6e): the headline
+    // agrees to well under a millimetre.
+    let (a, b) = (headline(&from_files), headline(&bundled));
+    assert!((a - b).abs() < 1e-4 * b.abs().max(0.01), "{a} vs {b}");
 }

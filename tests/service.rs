@@ -861,18 +861,19 @@ fn time_histories_come_back_as_json_columns_csv_or_svg(backend: Backend) {
         .map(str::trim)
         .collect();
     assert!(
-        texts.contains(&"lat_disp_rel_m")
+        texts.contains(&"lateral displacement (to the lane centre)")
             && texts.contains(&"record time [s]")
-            && texts.contains(&"value [m]"),
+            && texts.contains(&"displacement [m]"),
         "{texts:?}"
     );
     let n = direct.t_s.len().div_ceil(5);
     let line = doc.descendants().find(|n| {
-        n.has_tag_name("polyline")
-            && n.attribute("points")
-                .is_some_and(|p| p.split_whitespace().count() > 100)
+        n.has_tag_name("path")
+            && n.attribute("class") == Some("line")
+            && n.attribute("d")
+                .is_some_and(|d| d.matches(['M', 'L']).count() > 100)
     });
-    assert!(line.is_some_and(|l| l.attribute("points").unwrap().split_whitespace().count() <= n));
+    assert!(line.is_some_and(|l| l.attribute("d").unwrap().matches(['M', 'L']).count() <= n));
     // What was not kept is a clear error.
     let r = c
         .get(s.url(&format!(
@@ -2346,13 +2347,9 @@ fn the_papers_fig6_study_runs_in_one_call_and_adds_up(backend: Backend) {
                 .any(|t| t.contains(title) && t.contains("bundled example")),
             "{plot}: {texts:?}"
         );
+        // One field: the title names it, the legend the vehicles.
         for vehicle in ["car", "bus", "truck"] {
-            assert!(
-                texts
-                    .iter()
-                    .any(|t| t.starts_with(&format!("{vehicle} — bundled example"))),
-                "{plot}: {texts:?}"
-            );
+            assert!(texts.iter().any(|t| t == vehicle), "{plot}: {texts:?}");
         }
         assert!(
             texts.iter().any(|t| t.contains("[m]")),
@@ -2363,9 +2360,10 @@ fn the_papers_fig6_study_runs_in_one_call_and_adds_up(backend: Backend) {
         let lines = doc
             .descendants()
             .filter(|n| {
-                n.has_tag_name("polyline")
-                    && n.attribute("points")
-                        .is_some_and(|p| p.split_whitespace().count() == points)
+                n.has_tag_name("path")
+                    && n.attribute("class") == Some("line")
+                    && n.attribute("d")
+                        .is_some_and(|d| d.matches(['M', 'L']).count() == points)
             })
             .count();
         assert_eq!(lines, 3, "{plot}");

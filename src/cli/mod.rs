@@ -245,6 +245,14 @@ enum Command {
     },
     /// Print the preset vehicles (car, bus, truck) as JSON.
     Presets,
+    /// Write the bundled example as the files other programs make (a three-component
+    /// PEER AT2 record, a node table, OpenSees recorder output of the deck, a viaduct
+    /// spec, a study file, a vehicle file) into DIR, for the README's commands; prints
+    /// the paths written.
+    ExampleFiles {
+        /// The directory (made if missing; files of these names in it are replaced).
+        dir: PathBuf,
+    },
     /// Run a study from a JSON file (sweeps of speed, origin and PGA, the paper's
     /// `"paper": "fig6"`, traffic snapshots; docs/studies.md) on every core and print its
     /// runs, curves, fragility fits and ranking as JSON.
@@ -254,10 +262,13 @@ enum Command {
         /// Write the answer here instead of stdout.
         #[arg(long)]
         out: Option<PathBuf>,
-        /// Write the plots (speed.svg, origin.svg, pga.svg, risk-map.svg) into this
-        /// directory.
-        #[arg(long)]
+        /// Write the plots (speed, origin, pga, risk-map, fragility: those the study has
+        /// curves for) into this directory, as SVG.
+        #[arg(long, visible_alias = "plot-dir")]
         svg_dir: Option<PathBuf>,
+        /// Write the plots as PNG instead (rendered in-process, the font embedded).
+        #[arg(long, requires = "svg_dir")]
+        png: bool,
     },
     /// Run the HTTP service on an embedded SQLite database in --data-dir, or on the
     /// PostgreSQL database of --database-url.
@@ -766,10 +777,34 @@ fn run(cli: Cli) -> Result<(), String> {
             print_json(&presets)
         }
         Command::Demo { run } => run.run_in(&example_field()),
-        Command::Study { file, out, svg_dir } => {
+        Command::ExampleFiles { dir } => {
+            std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+            let mut written = Vec::new();
+            for (name, text) in crate::example::files::example_files()? {
+                let at = dir.join(name);
+                std::fs::write(&at, text).map_err(|e| format!("{}: {e}", at.display()))?;
+                written.push(at.display().to_string());
+            }
+            print_text(&written.join("\n"))
+        }
+        Command::Study {
+            file,
+            out,
+            svg_dir,
+            png,
+        } => {
             use std::io::IsTerminal;
-            let text =
-                study::run_study_file(&file, std::io::stderr().is_terminal(), svg_dir.as_deref())?;
+            let format = if png {
+                crate::plot::Format::Png
+            } else {
+                crate::plot::Format::Svg
+            };
+            let text = study::run_study_file(
+                &file,
+                std::io::stderr().is_terminal(),
+                svg_dir.as_deref(),
+                format,
+            )?;
             match out {
                 Some(path) => std::fs::write(&path, text + "\n")
                     .map_err(|e| format!("{}: {e}", path.display())),

@@ -150,13 +150,37 @@ fn load(field: &FieldFile, base: &Path, at: &str) -> Result<ExcitationField, Str
         .map_err(|e| format!("{at}: {e}"))
 }
 
-/// Runs the study in `path` and returns its answer as JSON text; with `svg_dir`, writes
-/// its plots there too (`speed.svg`, `origin.svg`, `pga.svg`, `risk-map.svg`, those the
-/// study has curves for).
+/// A record's name for titles: what its header says it is, else its file's name.
+fn record_name(file: Option<&PathBuf>, base: &Path) -> String {
+    let Some(file) = file else {
+        return "record".to_owned();
+    };
+    let path = if file.is_absolute() {
+        file.clone()
+    } else {
+        base.join(file)
+    };
+    let shown = file
+        .file_name()
+        .map_or_else(|| "record".to_owned(), |n| n.to_string_lossy().into_owned());
+    std::fs::read(&path)
+        .ok()
+        .and_then(|bytes| {
+            crate::input::motion::read_record(&bytes, &shown, &crate::input::ReadOptions::default())
+                .ok()
+        })
+        .and_then(|r| r.metadata.display_name())
+        .unwrap_or(shown)
+}
+
+/// Runs the study in `path` and returns its answer as JSON text; with `plot_dir`, writes
+/// its plots there too in `format` (`speed`, `origin`, `pga`, `risk-map`, `fragility`:
+/// those the study has curves for).
 pub fn run_study_file(
     path: &Path,
     progress: bool,
-    svg_dir: Option<&Path>,
+    plot_dir: Option<&Path>,
+    format: crate::plot::Format,
 ) -> Result<String, String> {
     let bytes = read_file(path)?;
     let file = StudyFile::parse(&bytes).map_err(|e| format!("{}: {e}", path.display()))?;
@@ -168,11 +192,7 @@ pub fn run_study_file(
             .iter()
             .map(|f| match f {
                 FieldFile::Named(n) => format!("bundled {n}"),
-                FieldFile::Files(f) => f
-                    .ground
-                    .first()
-                    .and_then(|p| p.file_name())
-                    .map_or_else(|| "record".to_owned(), |n| n.to_string_lossy().into_owned()),
+                FieldFile::Files(f) => record_name(f.ground.first(), base),
             })
             .collect()
     };
@@ -236,35 +256,50 @@ pub fn run_study_file(
         study::curves(&runs, &done, Axis::OriginChainageM),
         study::curves(&runs, &done, Axis::PgaMS2),
     );
-    if let Some(dir) = svg_dir {
+    if let Some(dir) = plot_dir {
         std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
         let place = if field_names.len() == 1 {
             field_names[0].clone()
         } else {
             format!("{} earthquakes", field_names.len())
         };
+        // The embedded viaduct's piers and abutments, where every field is on it.
+        let on_viaduct = !file.fields.is_empty()
+            && file
+                .fields
+                .iter()
+                .all(|f| matches!(f, FieldFile::Named(n) if n == "viaduct"));
+        let supports = if on_viaduct {
+            crate::service::store::embedded::viaduct_supports()
+        } else {
+            Vec::new()
+        };
         let mut plots = Vec::new();
-        for (name, curves) in [
-            ("speed.svg", &speed),
-            ("origin.svg", &origin),
-            ("pga.svg", &pga),
-        ] {
+        for (name, curves) in [("speed", &speed), ("origin", &origin), ("pga", &pga)] {
             if !curves.is_empty() {
                 plots.push((
                     name,
-                    crate::plot::displacement_curves_svg(curves, &field_names, &place)?,
+                    crate::plot::displacement_curves(curves, &field_names, &place),
                 ));
             }
         }
         if !origin.is_empty() {
             plots.push((
-                "risk-map.svg",
-                crate::plot::risk_map_svg(&origin, &field_names, &place)?,
+                "risk-map",
+                crate::plot::risk_map(&origin, &field_names, &place, &supports),
             ));
         }
-        for (name, svg) in plots {
-            let at = dir.join(name);
-            std::fs::write(&at, svg).map_err(|e| format!("{}: {e}", at.display()))?;
+        let fragility = study::fragility_curves(&runs, &done);
+        if !fragility.is_empty() {
+            plots.push((
+                "fragility",
+                crate::plot::fragility(&fragility, &field_names, &place),
+            ));
+        }
+        for (name, figure) in plots {
+            let at = dir.join(format!("{name}.{}", format.extension()));
+            let bytes = figure.render(format).map_err(|e| e.to_string())?;
+            std::fs::write(&at, bytes).map_err(|e| format!("{}: {e}", at.display()))?;
         }
     }
     let answer = json!({

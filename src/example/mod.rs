@@ -191,4 +191,5 @@ mod tests {
     }
 }
 
+pub mod files;
 pub mod viaduct;

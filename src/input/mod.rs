@@ -144,6 +144,25 @@ pub struct RecordMetadata {
     pub notes: Vec<String>,
 }
 
+impl RecordMetadata {
+    /// What the header says the record is, for titles and default names: the event and
+    /// the station (`Imperial Valley 1940, El Centro Array #9`), either alone, or `None`
+    /// when the header names neither.
+    pub fn display_name(&self) -> Option<String> {
+        let clean = |s: &Option<String>| {
+            s.as_deref()
+                .map(str::trim)
+                .filter(|s| !s.is_empty())
+                .map(str::to_owned)
+        };
+        match (clean(&self.event), clean(&self.station)) {
+            (Some(e), Some(s)) => Some(format!("{e}, {s}")),
+            (Some(x), None) | (None, Some(x)) => Some(x),
+            (None, None) => None,
+        }
+    }
+}
+
 /// A record: one or more components with metadata.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Record {

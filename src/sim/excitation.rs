@@ -493,6 +493,17 @@ impl DeckResponse {
         }
     }
 
+    /// The accelerations of deck node `node` (from 0) at step `step`: X, Y, Z [m/s^2] and
+    /// the torsion about X [rad/s^2] (0 unless supplied); `None` outside the record.
+    pub fn node_accel_m_s2(&self, node: usize, step: usize) -> Option<[f64; 4]> {
+        if node >= self.chainage_m.len() || step >= self.n_steps {
+            return None;
+        }
+        self.accel_m_s2
+            .get(step * self.chainage_m.len() + node)
+            .copied()
+    }
+
     /// Chainages of the deck nodes, m, strictly increasing.
     pub fn chainage_m(&self) -> &[f64] {
         &self.chainage_m

@@ -202,8 +202,13 @@ page = expect(study_runs.sync_detailed(study.id, client=client, limit=2), 200, S
 assert [r.run for r in page.runs] == [0, 1] and page.next_after == 1, page
 
 step("a plot and a CSV history")
+# A plot is a file of either format: SVG or PNG by its name's extension.
 plot = study_plot.sync_detailed(study.id, "speed.svg", client=client)
-assert plot.status_code == 200 and isinstance(plot.parsed, str) and "<svg" in plot.parsed, plot.content[:200]
+assert plot.status_code == 200 and isinstance(plot.parsed, File), plot.content[:200]
+assert plot.parsed.payload.read().startswith(b"<svg"), plot.content[:200]
+png = study_plot.sync_detailed(study.id, "risk-map.png", client=client)
+assert png.status_code == 200 and png.headers["content-type"] == "image/png", png.content[:200]
+assert png.parsed.payload.read()[:8] == b"\x89PNG\r\n\x1a\n"
 columns = expect(
     study_history.sync_detailed(study.id, 3, client=client, channels="lat_disp_rel_m"),
     200,

@@ -74,8 +74,10 @@ fn json_routes() -> OpenApiRouter<ApiState> {
         .routes(routes!(runs::study_history))
         .routes(routes!(runs::history_csv))
         .routes(routes!(runs::history_svg))
+        .routes(routes!(runs::history_png))
         .routes(routes!(runs::study_history_csv))
         .routes(routes!(runs::study_history_svg))
+        .routes(routes!(runs::study_history_png))
         .routes(routes!(runs::response_job_events))
         .routes(routes!(uploads::list_ground_motions))
         .routes(routes!(

@@ -17,6 +17,11 @@
 #[schema(value_type = String, format = Binary)]
 pub struct RawFile(Vec<u8>);
 
+/// A PNG image as a response body (a plot).
+#[derive(utoipa::ToSchema)]
+#[schema(value_type = String, format = Binary)]
+pub struct PngImage(Vec<u8>);
+
 /// One file of a multipart form.
 #[derive(serde::Deserialize, utoipa::ToSchema)]
 #[schema(value_type = String, format = Binary)]

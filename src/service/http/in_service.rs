@@ -121,6 +121,26 @@ async fn bridge_nodes(
     Ok((nodes, table))
 }
 
+/// The named supports of bridge `id` for plots: those it is in service with, else its
+/// node table's `support` column; none when it is gone or names none.
+pub(crate) async fn bridge_supports(
+    state: &ApiState,
+    tenant: &str,
+    id: &str,
+) -> Result<Vec<Support>, ApiError> {
+    if let Some(service) = state.shared.store.service(tenant, id).await? {
+        return Ok(service.supports);
+    }
+    let Ok((nodes, table)) = bridge_nodes(state, tenant, id).await else {
+        return Ok(Vec::new());
+    };
+    Ok(read_supports(&table, &nodes)
+        .unwrap_or_default()
+        .into_iter()
+        .map(|(name, chainage_m)| Support { name, chainage_m })
+        .collect())
+}
+
 fn deck_extent(nodes: &[DeckNode]) -> (f64, f64) {
     (
         nodes.first().map_or(0.0, |n| n.chainage_m),

@@ -149,7 +149,7 @@ pub struct HistoryQuery {
 }
 
 /// What the history endpoints answer with 200.
-const HISTORY_200: &str = "Columns `t_s` and one per channel (JSON, the default), CSV with `Accept: text/csv`, or a plot of the chosen channels against time with `Accept: image/svg+xml` (the felt excitation of the paper's Figs. 3-4: `channels=felt_accel_x_m_s2,...`)";
+const HISTORY_200: &str = "Columns `t_s` and one per channel (JSON, the default), CSV with `Accept: text/csv`, or a plot of the chosen channels (by default the felt excitation of the paper's Figs. 3-4 and the lateral displacement) with `Accept: image/svg+xml` or `image/png`";
 
 /// `GET /v1/simulations/{id}/runs/{index}/history`: the kept time histories of one run,
 /// as JSON columns or, with `Accept: text/csv`, as CSV.
@@ -163,7 +163,8 @@ const HISTORY_200: &str = "Columns `t_s` and one per channel (JSON, the default)
         (status = 200, description = HISTORY_200, content(
             (HistoryColumns = "application/json"),
             (String = "text/csv", example = "t_s,lat_disp_rel_m\n0,0\n0.025,0.0001\n"),
-            (String = "image/svg+xml"))),
+            (String = "image/svg+xml"),
+            (super::forms::PngImage = "image/png"))),
         (status = 308, description = "The id is a study's: the path under `/v1/studies` (this path answered for studies before; the redirect stays for one release)"),
         (status = 400, description = "An unknown channel or decimation 0", body = super::openapi::Problem, content_type = "application/problem+json"),
         (status = 404, description = "No such simulation, or its time histories were not kept", body = super::openapi::Problem, content_type = "application/problem+json"),
@@ -200,7 +201,8 @@ pub async fn history(
         (status = 200, description = HISTORY_200, content(
             (HistoryColumns = "application/json"),
             (String = "text/csv"),
-            (String = "image/svg+xml"))),
+            (String = "image/svg+xml"),
+            (super::forms::PngImage = "image/png"))),
         (status = 400, description = "An unknown channel or decimation 0", body = super::openapi::Problem, content_type = "application/problem+json"),
         (status = 404, description = "No such study, or the run's time histories were not kept", body = super::openapi::Problem, content_type = "application/problem+json"),
     ))]
@@ -247,7 +249,7 @@ pub async fn history_csv(
         HistoryQuery,
     ),
     responses(
-        (status = 200, description = "The chosen channels against time (the felt excitation of the paper's Figs. 3-4: `channels=felt_accel_x_m_s2,felt_accel_y_m_s2,felt_accel_z_m_s2`), titled with vehicle, speed and earthquake", content_type = "image/svg+xml", body = String),
+        (status = 200, description = HISTORY_PLOT_200, content_type = "image/svg+xml", body = String),
         (status = 400, description = "An unknown channel or decimation 0", body = super::openapi::Problem, content_type = "application/problem+json"),
         (status = 404, description = "No such simulation, or its time histories were not kept", body = super::openapi::Problem, content_type = "application/problem+json"),
     ))]
@@ -321,6 +323,52 @@ pub async fn study_history_svg(
     .await
 }
 
+const HISTORY_PLOT_200: &str = "The chosen channels against record time in panels by quantity (accelerations, displacements, angles, forces in kN), the summary window shaded and the lane limit drawn at ± on the lateral displacement; by default the felt excitation of the paper's Figs. 3-4 and the lateral displacement. Titled with vehicle, speed and earthquake; docs/plots.md";
+
+/// `GET /v1/simulations/{id}/runs/{index}/history.png`: the plot as a PNG.
+#[utoipa::path(get, path = "/v1/simulations/{id}/runs/{index}/history.png", tag = "simulations",
+    params(
+        ("id" = String, Path, description = "The simulation's id"),
+        ("index" = i64, Path, description = "The run's index in the submission, from 0", minimum = 0),
+        HistoryQuery,
+    ),
+    responses(
+        (status = 200, description = HISTORY_PLOT_200, content_type = "image/png", body = super::forms::PngImage),
+        (status = 400, description = "An unknown channel or decimation 0", body = super::openapi::Problem, content_type = "application/problem+json"),
+        (status = 404, description = "No such simulation, or its time histories were not kept", body = super::openapi::Problem, content_type = "application/problem+json"),
+    ))]
+pub async fn history_png(
+    State(state): State<ApiState>,
+    Tenant(tenant): Tenant,
+    Path((id, index)): Path<(String, i64)>,
+    query: axum::extract::Query<HistoryQuery>,
+) -> Result<Response, ApiError> {
+    let job = find_kind(&state, &id, &tenant, "simulation").await?;
+    run_history(&state, job, index, &query, &as_accept("image/png"), &tenant).await
+}
+
+/// `GET /v1/studies/{id}/runs/{index}/history.png`.
+#[utoipa::path(get, path = "/v1/studies/{id}/runs/{index}/history.png", tag = "studies",
+    params(
+        ("id" = String, Path, description = "The study's id"),
+        ("index" = i64, Path, description = "The run's index in the study, from 0", minimum = 0),
+        HistoryQuery,
+    ),
+    responses(
+        (status = 200, description = HISTORY_PLOT_200, content_type = "image/png", body = super::forms::PngImage),
+        (status = 400, description = "An unknown channel or decimation 0", body = super::openapi::Problem, content_type = "application/problem+json"),
+        (status = 404, description = "No such study, or the run's time histories were not kept", body = super::openapi::Problem, content_type = "application/problem+json"),
+    ))]
+pub async fn study_history_png(
+    State(state): State<ApiState>,
+    Tenant(tenant): Tenant,
+    Path((id, index)): Path<(String, i64)>,
+    query: axum::extract::Query<HistoryQuery>,
+) -> Result<Response, ApiError> {
+    let job = find_kind(&state, &id, &tenant, "study").await?;
+    run_history(&state, job, index, &query, &as_accept("image/png"), &tenant).await
+}
+
 /// Headers that ask for `media`.
 fn as_accept(media: &'static str) -> HeaderMap {
     let mut headers = HeaderMap::new();
@@ -347,7 +395,32 @@ pub async fn run_history(
     if step == 0 {
         return Err(ApiError::BadRequest("decimation must be at least 1".into()));
     }
+    let accept = headers
+        .get(header::ACCEPT)
+        .and_then(|v| v.to_str().ok())
+        .unwrap_or_default();
+    let image = if accept.contains("image/svg+xml") {
+        Some(crate::plot::Format::Svg)
+    } else if accept.contains("image/png") {
+        Some(crate::plot::Format::Png)
+    } else {
+        None
+    };
+    let csv = accept.contains("text/csv");
     let wanted: Vec<usize> = match &query.channels {
+        // A plot shows the paper's Figs. 3-4 and the lateral displacement by default
+        // (those of them kept); the columns, every channel.
+        None if image.is_some() => {
+            let default: Vec<usize> = crate::plot::DEFAULT_HISTORY_CHANNELS
+                .iter()
+                .filter_map(|d| names.iter().position(|n| n == d))
+                .collect();
+            if default.is_empty() {
+                (0..names.len()).collect()
+            } else {
+                default
+            }
+        }
         None => (0..names.len()).collect(),
         Some(list) => list
             .split(',')
@@ -362,20 +435,14 @@ pub async fn run_history(
             .collect::<Result<_, _>>()?,
     };
     let pick = |column: &Vec<f64>| -> Vec<f64> { column.iter().step_by(step).copied().collect() };
-    let accept = headers
-        .get(header::ACCEPT)
-        .and_then(|v| v.to_str().ok())
-        .unwrap_or_default();
-    let csv = accept.contains("text/csv");
-    if accept.contains("image/svg+xml") {
+    if let Some(format) = image {
         let chosen: Vec<(String, Vec<f64>)> = wanted
             .iter()
             .map(|&i| (names[i].clone(), pick(&columns[i + 1])))
             .collect();
-        let title = studies::run_title(state, &job, index, tenant).await?;
-        let svg = crate::plot::history_svg(&title, &pick(&columns[0]), &chosen)
-            .map_err(ApiError::Internal)?;
-        return Ok(([(header::CONTENT_TYPE, "image/svg+xml")], svg).into_response());
+        let (title, run) = studies::run_plot_context(state, &job, index, tenant).await?;
+        let figure = crate::plot::history(&title, &pick(&columns[0]), &chosen, run);
+        return studies::plot_response(&figure, format);
     }
     if csv {
         let t = pick(&columns[0]);

@@ -620,7 +620,11 @@ pub async fn study_ranking(
 
 /// A field's name for titles and legends: the ground motion's name, on the bridge
 /// response's.
-pub(crate) async fn field_name(state: &ApiState, field: &FieldRef) -> Result<String, ApiError> {
+pub(crate) async fn field_name(
+    state: &ApiState,
+    tenant: &str,
+    field: &FieldRef,
+) -> Result<String, ApiError> {
     Ok(match field.inputs() {
         None => "bundled example".to_owned(),
         Some((gm, br)) => {
@@ -633,12 +637,21 @@ pub(crate) async fn field_name(state: &ApiState, field: &FieldRef) -> Result<Str
             match br {
                 None => format!("{gm_name} (road)"),
                 Some(br) => {
-                    let br_name = state
-                        .shared
-                        .store
-                        .bridge_response(br)
-                        .await?
-                        .map_or_else(|| br.to_owned(), |b| b.0.name);
+                    // The bridge's name where the response was computed on a stored
+                    // bridge: the response's own is often its first file's.
+                    let response = state.shared.store.bridge_response(br).await?;
+                    let bridge = match response.as_ref().and_then(|r| r.0.bridge_id.as_deref()) {
+                        Some(b) => state
+                            .shared
+                            .store
+                            .bridge(tenant, b)
+                            .await?
+                            .map(|b| b.0.name),
+                        None => None,
+                    };
+                    let br_name = bridge
+                        .or_else(|| response.map(|r| r.0.name))
+                        .unwrap_or_else(|| br.to_owned());
                     format!("{gm_name} on {br_name}")
                 }
             }
@@ -646,95 +659,213 @@ pub(crate) async fn field_name(state: &ApiState, field: &FieldRef) -> Result<Str
     })
 }
 
-async fn field_names(state: &ApiState, request: &StudyRequest) -> Result<Vec<String>, ApiError> {
+async fn field_names(
+    state: &ApiState,
+    tenant: &str,
+    request: &StudyRequest,
+) -> Result<Vec<String>, ApiError> {
     let mut names = Vec::new();
     for f in &request.fields {
-        names.push(field_name(state, f).await?);
+        names.push(field_name(state, tenant, f).await?);
     }
     Ok(names)
 }
 
-/// The title of a run's time-history plot: vehicle, speed, origin, earthquake and bridge.
-pub(crate) async fn run_title(
+/// The title of a run's time-history plot (vehicle, speed, origin, earthquake and
+/// bridge) and what the plot marks of the run: its summary window and lane limit.
+pub(crate) async fn run_plot_context(
     state: &ApiState,
     job: &Job,
     index: i64,
     tenant: &str,
-) -> Result<String, ApiError> {
+) -> Result<(String, crate::plot::RunContext), ApiError> {
+    let window_s = state
+        .shared
+        .store
+        .runs_page(&job.id, index - 1, 1)
+        .await?
+        .into_iter()
+        .find(|(i, _)| *i == index)
+        .and_then(|(_, text)| serde_json::from_str::<RiskSummary>(&text).ok())
+        .map(|s| (s.window_start_s, s.window_end_s));
+    let context = |lane_limit_m: Option<f64>| crate::plot::RunContext {
+        window_s,
+        lane_limit_m,
+    };
     if job.kind == "study" {
         let (_, request, runs) = study_of(state, &job.id, tenant).await?;
         let Some(r) = runs.get(index as usize) else {
-            return Ok(format!("Run {index} of study {}", job.id));
+            return Ok((format!("Run {index} of study {}", job.id), context(None)));
         };
-        let name = field_name(state, &request.fields[r.field]).await?;
+        let name = field_name(state, tenant, &request.fields[r.field]).await?;
         let s = &r.scenario;
-        return Ok(format!(
-            "{} at {} m/s from {:.0} m, PGA {:.2} m/s² — {name} (study run {index})",
-            s.vehicle.name, s.speed_m_s, r.origin_chainage_m, r.pga_m_s2
+        let limit = (request.spec.lane_width_m() - s.vehicle.width_m) / 2.0;
+        return Ok((
+            format!(
+                "{} at {} m/s from {:.0} m, PGA {:.2} m/s² — {name} (study run {index})",
+                s.vehicle.name, s.speed_m_s, r.origin_chainage_m, r.pga_m_s2
+            ),
+            context(Some(limit)),
         ));
     }
     let request: super::request::SimulationRequest =
         serde_json::from_str(&job.request).map_err(|e| ApiError::Internal(e.to_string()))?;
-    let name = field_name(state, &request.field).await?;
+    let name = field_name(state, tenant, &request.field).await?;
     let Some(run) = request.vehicles.get(index as usize) else {
-        return Ok(format!("Run {index} — {name}"));
+        return Ok((format!("Run {index} — {name}"), context(None)));
     };
-    let vehicle = match &run.vehicle {
+    let vehicle = run.vehicle.params().ok();
+    let lane_width_m = request
+        .lane_width_m
+        .unwrap_or(crate::study::spec::DEFAULT_LANE_WIDTH_M);
+    let label = run
+        .label
+        .as_ref()
+        .map(|l| format!("{l}: "))
+        .unwrap_or_default();
+    let vehicle_name = match &run.vehicle {
         VehicleSpec::Preset(p) => p.clone(),
         VehicleSpec::Custom(p) => p.name.clone(),
     };
-    Ok(format!(
-        "{vehicle} at {} m/s — {name} (run {index})",
-        run.speed_m_s
+    Ok((
+        format!(
+            "{label}{vehicle_name} at {} m/s — {name} (run {index})",
+            run.speed_m_s
+        ),
+        context(vehicle.map(|v| (lane_width_m - v.width_m) / 2.0)),
     ))
 }
 
-/// `GET /v1/studies/{id}/plots/{plot}`: `speed.svg`, `origin.svg`, `pga.svg` (Fig. 6
-/// style) or `risk-map.svg`.
+/// A plot's format: its name's extension, else the `Accept` header (PNG when it asks
+/// for `image/png` and not for SVG), else SVG.
+pub(crate) fn plot_format(
+    name: &str,
+    headers: &axum::http::HeaderMap,
+) -> (String, crate::plot::Format) {
+    use crate::plot::Format;
+    if let Some(stem) = name.strip_suffix(".svg") {
+        return (stem.to_owned(), Format::Svg);
+    }
+    if let Some(stem) = name.strip_suffix(".png") {
+        return (stem.to_owned(), Format::Png);
+    }
+    let accept = headers
+        .get(header::ACCEPT)
+        .and_then(|v| v.to_str().ok())
+        .unwrap_or_default();
+    let format = if accept.contains("image/png") && !accept.contains("image/svg+xml") {
+        Format::Png
+    } else {
+        Format::Svg
+    };
+    (name.to_owned(), format)
+}
+
+/// A figure as the response body in `format`.
+pub(crate) fn plot_response(
+    figure: &crate::plot::Figure,
+    format: crate::plot::Format,
+) -> Result<Response, ApiError> {
+    let body = figure
+        .render(format)
+        .map_err(|e| ApiError::Internal(e.to_string()))?;
+    Ok(([(header::CONTENT_TYPE, format.media_type())], body).into_response())
+}
+
+/// The supports to mark on a study's chainage axis: those of the bridge its fields'
+/// deck responses were computed on, when they share one.
+async fn study_supports(
+    state: &ApiState,
+    tenant: &str,
+    request: &StudyRequest,
+) -> Result<Vec<crate::operations::Support>, ApiError> {
+    let mut bridge = None;
+    for f in &request.fields {
+        let Some((_, Some(response))) = f.inputs() else {
+            return Ok(Vec::new());
+        };
+        let of = state
+            .shared
+            .store
+            .bridge_response(response)
+            .await?
+            .and_then(|(info, ..)| info.bridge_id);
+        match (&bridge, of) {
+            (_, None) => return Ok(Vec::new()),
+            (None, Some(b)) => bridge = Some(b),
+            (Some(a), Some(b)) if *a != b => return Ok(Vec::new()),
+            _ => {}
+        }
+    }
+    match bridge {
+        Some(b) => super::in_service::bridge_supports(state, tenant, &b).await,
+        None => Ok(Vec::new()),
+    }
+}
+
+/// `GET /v1/studies/{id}/plots/{plot}`: `speed`, `origin`, `pga` (Fig. 6 style),
+/// `risk-map` or `fragility`, as `.svg` or `.png`.
 #[utoipa::path(get, path = "/v1/studies/{id}/plots/{plot}", tag = "studies",
     params(("id" = String, Path, description = "The study's id"),
-           ("plot" = String, Path, description = "`speed.svg`, `origin.svg`, `pga.svg` (max lateral displacement against that axis, one line per vehicle and earthquake) or `risk-map.svg` (margin to the lane limit along the bridge)", example = "speed.svg")),
+           ("plot" = String, Path, description = "`speed`, `origin`, `pga` (max lateral displacement in the window against that axis, one line per curve, each vehicle's lane limit drawn), `risk-map` (margin to the lane limit along the bridge, its supports marked) or `fragility` (probability of leaving the lane against PGA, fitted and observed); with `.svg` or `.png`, or bare with `Accept: image/png` for a PNG (SVG otherwise). docs/plots.md says how to read each.", example = "speed.svg")),
     responses(
-        (status = 200, description = "The plot, from the runs finished so far; axes labelled with units, a legend naming vehicle and earthquake", content_type = "image/svg+xml", body = String),
+        (status = 200, description = "The plot, from the runs finished so far: titled with the earthquake and bridge, axes labelled with units, the legend beside the data; more curves than eight go to small multiples by vehicle. SVG, or PNG (twice the SVG's size, rendered in-process with the embedded font)", content(
+            (String = "image/svg+xml"),
+            (super::forms::PngImage = "image/png"))),
         (status = 404, description = "No such study or plot, or no curve of that kind in the study", body = super::openapi::Problem, content_type = "application/problem+json"),
     ))]
 pub async fn study_plot(
     State(state): State<ApiState>,
     Tenant(tenant): Tenant,
     Path((id, plot)): Path<(String, String)>,
+    headers: axum::http::HeaderMap,
 ) -> Result<Response, ApiError> {
-    let axis = match plot.as_str() {
-        "speed.svg" => Axis::SpeedMS,
-        "origin.svg" | "risk-map.svg" => Axis::OriginChainageM,
-        "pga.svg" => Axis::PgaMS2,
+    let (name, format) = plot_format(&plot, &headers);
+    let axis = match name.as_str() {
+        "speed" => Some(Axis::SpeedMS),
+        "origin" | "risk-map" => Some(Axis::OriginChainageM),
+        "pga" => Some(Axis::PgaMS2),
+        "fragility" => None,
         _ => {
             return Err(ApiError::NotFound(format!(
-                "no plot `{plot}`: speed.svg, origin.svg, pga.svg or risk-map.svg"
+                "no plot `{plot}`: speed, origin, pga, risk-map or fragility, as .svg or .png"
             )))
         }
     };
     let (job, request, runs) = study_of(&state, &id, &tenant).await?;
     let done = measures(&state, &job, &request, &runs).await?;
-    let curves = study::curves(&runs, &done, axis);
-    if curves.is_empty() {
-        return Err(ApiError::NotFound(format!(
-            "study {id} has no curves against {} (yet)",
-            plot.trim_end_matches(".svg")
-        )));
-    }
-    let names = field_names(&state, &request).await?;
+    let names = field_names(&state, &tenant, &request).await?;
     let place = if names.len() == 1 {
         names[0].clone()
     } else {
         format!("{} earthquakes", names.len())
     };
-    let svg = if plot == "risk-map.svg" {
-        crate::plot::risk_map_svg(&curves, &names, &place)
-    } else {
-        crate::plot::displacement_curves_svg(&curves, &names, &place)
-    }
-    .map_err(ApiError::Internal)?;
-    Ok(([(header::CONTENT_TYPE, "image/svg+xml")], svg).into_response())
+    let figure = match axis {
+        None => {
+            let curves = study::fragility_curves(&runs, &done);
+            if curves.is_empty() {
+                return Err(ApiError::NotFound(format!(
+                    "study {id} has no fragility curves (yet): they need finished runs at two or more PGA levels"
+                )));
+            }
+            crate::plot::fragility(&curves, &names, &place)
+        }
+        Some(axis) => {
+            let curves = study::curves(&runs, &done, axis);
+            if curves.is_empty() {
+                return Err(ApiError::NotFound(format!(
+                    "study {id} has no curves against {name} (yet)"
+                )));
+            }
+            if name == "risk-map" {
+                let supports = study_supports(&state, &tenant, &request).await?;
+                crate::plot::risk_map(&curves, &names, &place, &supports)
+            } else {
+                crate::plot::displacement_curves(&curves, &names, &place)
+            }
+        }
+    };
+    plot_response(&figure, format)
 }
 
 /// `POST /v1/studies/{id}/cancel`: as for simulations, within a second.

@@ -119,7 +119,8 @@ fn body_error(status: StatusCode, text: String) -> ApiError {
 #[serde(deny_unknown_fields)]
 #[into_params(parameter_in = Query)]
 pub struct GroundMotionQuery {
-    /// A name for the record (default: the first file's name).
+    /// A name for the record (default: the event and station its header names, else the
+    /// first file's name).
     pub(crate) name: Option<String>,
     /// Format of the files (default: detected).
     pub(crate) format: Option<String>,
@@ -233,8 +234,8 @@ pub(crate) async fn read_motion_files(
         .map(str::parse::<AxisMap>)
         .transpose()
         .map_err(|e| ApiError::BadRequest(format!("axes: {e}")))?;
-    let name = query.name.clone().unwrap_or_else(|| files[0].name.clone());
-    let (motion, source, measures) = off_thread(move || {
+    let given_name = query.name.clone();
+    let (name, motion, source, measures) = off_thread(move || {
         let records = files
             .iter()
             .map(|f| read_record(&f.bytes, &f.name, &options).map(|r| (f.name.clone(), r)))
@@ -254,7 +255,11 @@ pub(crate) async fn read_motion_files(
                                     "components": r.components.iter().map(|c| &c.name).collect::<Vec<_>>()}))
             .collect();
         let source = json!({"files": files, "axes": map, "mapping": mapping});
-        Ok::<_, String>((motion, source, measures))
+        // Titles name the earthquake as its header does; the file only when it says nothing.
+        let name = given_name
+            .or_else(|| records.first().and_then(|(_, r)| r.metadata.display_name()))
+            .unwrap_or_else(|| records[0].0.clone());
+        Ok::<_, String>((name, motion, source, measures))
     })
     .await?;
     Ok((name, motion, source, measures))
