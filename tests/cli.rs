@@ -659,6 +659,20 @@ fn every_command_of_the_readmes_command_line_section_runs_as_written() {
         321,
         "the paper's Fig. 6: 3 x (16 + 91) runs"
     );
+    // The ranking in the service's shape: each run with its coordinates.
+    let first = &fig6["ranking"]["ranking"][0];
+    for key in [
+        "vehicle",
+        "field",
+        "origin_chainage_m",
+        "speed_m_s",
+        "lane_offset_m",
+        "travel",
+        "margin_m",
+    ] {
+        assert!(first.get(key).is_some(), "{key} missing from {first}");
+    }
+    assert!(fig6["ranking"]["off_deck"].is_array() && fig6["ranking"]["exceeding"].is_array());
 }
 
 /// The example files read back as what they were written from: the record's PGA and

@@ -302,11 +302,13 @@ pub fn run_study_file(
             std::fs::write(&at, bytes).map_err(|e| format!("{}: {e}", at.display()))?;
         }
     }
+    // The service's shape: a run on a field without a bridge always counts.
+    let road: Vec<bool> = fields.iter().map(|f| f.deck().is_none()).collect();
     let answer = json!({
         "runs": rows,
         "curves": {"speed": speed, "origin": origin, "pga": pga},
         "fragility": study::fragility_curves(&runs, &done),
-        "ranking": study::ranking(&done),
+        "ranking": study::rank(&runs, &done, &road),
     });
     serde_json::to_string_pretty(&answer).map_err(|e| e.to_string())
 }

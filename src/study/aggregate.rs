@@ -284,3 +284,73 @@ pub fn ranking(done: &[(usize, RunMeasures)]) -> Vec<RunMeasures> {
     ranked.sort_by(|a, b| a.margin_m.total_cmp(&b.margin_m).then(a.run.cmp(&b.run)));
     ranked
 }
+
+/// One run of a ranking: its coordinates and measures.
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct RankedRun {
+    /// The label of an explicit run (a traffic snapshot's vehicle).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub label: Option<String>,
+    /// The vehicle's name.
+    pub vehicle: String,
+    /// The field, by index.
+    pub field: usize,
+    /// Where its centre of gravity started [m].
+    pub origin_chainage_m: f64,
+    /// Intended speed [m/s].
+    pub speed_m_s: f64,
+    /// Lateral position of its lane, +Y [m].
+    pub lane_offset_m: f64,
+    /// Direction of travel.
+    pub travel: Travel,
+    /// Its measures (`run` is its index in the study).
+    #[serde(flatten)]
+    pub measures: RunMeasures,
+}
+
+/// A study's runs by risk, as the service and the command line give them.
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct Ranking {
+    /// The runs on the bridge during their summary window (every run, in a field
+    /// without a bridge), smallest margin to the lane limit first.
+    pub ranking: Vec<RankedRun>,
+    /// Indices of the ranked runs that exceed the lane limit.
+    pub exceeding: Vec<usize>,
+    /// The runs that were not on the bridge during their summary window (they had left
+    /// it or not reached it): ranked the same way, apart, never as the bridge's risk.
+    pub off_deck: Vec<RankedRun>,
+}
+
+/// The finished runs `done` of `runs` by risk ([`ranking`]) with their coordinates, those
+/// off the bridge in their window apart; `road[f]` says field `f` has no bridge (all its
+/// runs count).
+pub fn rank(runs: &[StudyRun], done: &[(usize, RunMeasures)], road: &[bool]) -> Ranking {
+    let mut out = Ranking {
+        ranking: Vec::new(),
+        exceeding: Vec::new(),
+        off_deck: Vec::new(),
+    };
+    for m in ranking(done) {
+        let Some(r) = runs.get(m.run) else { continue };
+        let on_bridge = m.on_deck_in_window || road.get(r.field).copied().unwrap_or(false);
+        if on_bridge && m.exceeds_lane {
+            out.exceeding.push(m.run);
+        }
+        let ranked = RankedRun {
+            label: r.label.clone(),
+            vehicle: r.scenario.vehicle.name.clone(),
+            field: r.field,
+            origin_chainage_m: r.origin_chainage_m,
+            speed_m_s: r.scenario.speed_m_s,
+            lane_offset_m: r.scenario.lane_offset_m,
+            travel: r.scenario.travel,
+            measures: m,
+        };
+        if on_bridge {
+            out.ranking.push(ranked);
+        } else {
+            out.off_deck.push(ranked);
+        }
+    }
+    out
+}

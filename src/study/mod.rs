@@ -9,8 +9,8 @@ pub mod run;
 pub mod spec;
 
 pub use aggregate::{
-    curves, fragility_curves, ranking, Axis, Curve, CurvePoint, FragilityCurve, FragilityFit,
-    ObservedLevel, RunMeasures,
+    curves, fragility_curves, rank, ranking, Axis, Curve, CurvePoint, FragilityCurve, FragilityFit,
+    ObservedLevel, RankedRun, Ranking, RunMeasures,
 };
 pub use fragility::{fit_lognormal, Fragility, FragilityError};
 pub use run::run_all;

@@ -505,29 +505,6 @@ pub struct StudyFragility {
     pub fragility: Vec<study::FragilityCurve>,
 }
 
-/// One run of a ranking: its coordinates and measures.
-#[derive(Serialize, utoipa::ToSchema)]
-pub struct RankedRun {
-    /// The label of an explicit run (a traffic snapshot's vehicle).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub label: Option<String>,
-    /// The vehicle's name.
-    pub vehicle: String,
-    /// The field, by index.
-    pub field: usize,
-    /// Where its centre of gravity started [m].
-    pub origin_chainage_m: f64,
-    /// Intended speed [m/s].
-    pub speed_m_s: f64,
-    /// Lateral position of its lane, +Y [m].
-    pub lane_offset_m: f64,
-    /// Direction of travel.
-    pub travel: crate::sim::Travel,
-    /// Its measures (`run` is its index in the study).
-    #[serde(flatten)]
-    pub measures: RunMeasures,
-}
-
 /// A study's runs by risk.
 #[derive(Serialize, utoipa::ToSchema)]
 pub struct StudyRanking {
@@ -535,12 +512,12 @@ pub struct StudyRanking {
     pub state: JobState,
     /// The runs on the bridge during their summary window (every run, in a field
     /// without a bridge), smallest margin to the lane limit first.
-    pub ranking: Vec<RankedRun>,
+    pub ranking: Vec<study::RankedRun>,
     /// Indices of the ranked runs that exceed the lane limit.
     pub exceeding: Vec<usize>,
     /// The runs that were not on the bridge during their summary window (they had left
     /// it or not reached it): ranked the same way, apart, never as the bridge's risk.
-    pub off_deck: Vec<RankedRun>,
+    pub off_deck: Vec<study::RankedRun>,
 }
 
 /// `GET /v1/studies/{id}/fragility`.
@@ -586,34 +563,12 @@ pub async fn study_ranking(
         .iter()
         .map(|f| matches!(f.inputs(), Some((_, None))))
         .collect();
-    let (mut ranking, mut off_deck, mut exceeding) = (Vec::new(), Vec::new(), Vec::new());
-    for m in study::ranking(&done) {
-        let r = &runs[m.run];
-        let on_bridge = m.on_deck_in_window || road[r.field];
-        if on_bridge && m.exceeds_lane {
-            exceeding.push(m.run);
-        }
-        let ranked = RankedRun {
-            label: r.label.clone(),
-            vehicle: r.scenario.vehicle.name.clone(),
-            field: r.field,
-            origin_chainage_m: r.origin_chainage_m,
-            speed_m_s: r.scenario.speed_m_s,
-            lane_offset_m: r.scenario.lane_offset_m,
-            travel: r.scenario.travel,
-            measures: m,
-        };
-        if on_bridge {
-            ranking.push(ranked);
-        } else {
-            off_deck.push(ranked);
-        }
-    }
+    let ranked = study::rank(&runs, &done, &road);
     Ok(Json(StudyRanking {
         state: job.state,
-        ranking,
-        exceeding,
-        off_deck,
+        ranking: ranked.ranking,
+        exceeding: ranked.exceeding,
+        off_deck: ranked.off_deck,
     })
     .into_response())
 }
