@@ -296,3 +296,82 @@ fn a_studys_plots_are_served_as_svg_png_and_by_accept() {
         "{problem}"
     );
 }
+
+#[test]
+fn an_events_risk_map_of_a_bridge_marks_its_vehicles_and_supports() {
+    let db = Db::new(Backend::Sqlite).unwrap();
+    let s = Server::start(&db, &[]);
+    let c = client();
+    // 300 vehicles along the embedded viaduct (in service from the first start).
+    let classes = ["car", "bus", "truck"];
+    let vehicles: Vec<Value> = (0..300)
+        .map(|i| {
+            json!({"label": format!("V{i:03}"), "vehicle": classes[i % 3],
+                   "chainage_m": 20.0 + 1290.0 * i as f64 / 300.0,
+                   "speed_m_s": 12.0 + (i % 7) as f64 * 3.0,
+                   "lane_offset_m": if i % 2 == 0 { 1.75 } else { -1.75 },
+                   "travel": if i % 2 == 0 { "increasing_chainage" } else { "decreasing_chainage" }})
+        })
+        .collect();
+    let r = c
+        .put(s.url("/v1/bridges/example-viaduct/traffic"))
+        .json(&json!({ "vehicles": vehicles }))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 200);
+    let r = c
+        .post(s.url("/v1/events"))
+        .json(&json!({"ground_motions": ["example-viaduct-record"], "origin_time": "2026-12-18T05:46:52+09:00"}))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 202);
+    let id = r.json::<Value>().unwrap()["id"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    let start = Instant::now();
+    while get_json(&c, &s, format!("/v1/events/{id}"))["event"]["state"] != "succeeded" {
+        assert!(
+            start.elapsed() < Duration::from_secs(120),
+            "event {id} not assessed"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let outcome = get_json(&c, &s, format!("/v1/events/{id}/bridges/example-viaduct"));
+    let on_deck = outcome["vehicles"].as_array().unwrap().len();
+
+    let svg = c
+        .get(s.url(&format!(
+            "/v1/events/{id}/bridges/example-viaduct/risk-map.svg"
+        )))
+        .send()
+        .unwrap();
+    assert_eq!(svg.status().as_u16(), 200);
+    assert_eq!(svg.headers()["content-type"], "image/svg+xml");
+    let svg = svg.text().unwrap();
+    let doc = roxmltree::Document::parse(&svg).unwrap();
+    // One marker per vehicle on the deck in the window, inside the `points` group.
+    let markers = doc
+        .descendants()
+        .filter(|n| n.attribute("class") == Some("points"))
+        .flat_map(|g| g.children().filter(|n| n.is_element()))
+        .count();
+    assert_eq!(markers, on_deck, "one marker per ranked vehicle");
+    for words in ["A1", "P9", "A2", "lane limit", "advice", "car (", "truck ("] {
+        assert!(svg.contains(words), "{words} missing");
+    }
+    let png = c
+        .get(s.url(&format!("/v1/events/{id}/bridges/example-viaduct/risk-map")))
+        .header("accept", "image/png")
+        .send()
+        .unwrap();
+    assert_eq!(png.headers()["content-type"], "image/png");
+    check_image("event-risk-map.png", &png.bytes().unwrap());
+    let r = c
+        .get(s.url(&format!(
+            "/v1/events/{id}/bridges/example-viaduct/speed.svg"
+        )))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 404);
+}

@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 
 use crate::input::assemble::excitation_field;
 use crate::input::axes::{AxisMap, MappingReport};
-use crate::input::bridge::files::{read_deck_files, DeckFileOptions, NamedText};
+use crate::input::bridge::files::{read_deck_files, DeckFileOptions, DeckFilesError, NamedText};
 use crate::input::bridge::DeckRecording;
 use crate::input::motion::read_record;
 use crate::input::{AccelUnits, Component, InputError, MotionFormat, ReadOptions, Record};
@@ -104,12 +104,12 @@ pub fn read_bridge(args: &BridgeArgs) -> Result<DeckRecording, String> {
         &named,
         &args.options,
     )
-    .map_err(|e| match table {
-        None if e.contains("node table") => format!(
+    .map_err(|e| match (e, table) {
+        (e @ DeckFilesError::MissingNodeTable, None) => format!(
             "--bridge {}: {e}; alone, the file must be a JSON deck response (which holds its nodes)",
             named[0].name
         ),
-        _ => e,
+        (e, _) => e.to_string(),
     })
 }
 

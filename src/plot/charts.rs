@@ -548,3 +548,101 @@ pub fn fragility(curves: &[FragilityCurve], field_names: &[String], place: &str)
         marks: Vec::new(),
     }
 }
+
+/// One vehicle of an event's assessment on the risk map.
+#[derive(Debug, Clone, PartialEq)]
+pub struct VehicleMargin {
+    /// Its class (`car`, a stored vehicle's name): the marker's series.
+    pub class: String,
+    /// Where its lateral displacement peaked in the window [m].
+    pub chainage_at_peak_m: f64,
+    /// Its margin to the lane limit [m] (negative: beyond its lane).
+    pub margin_m: f64,
+}
+
+/// An event's risk map of one bridge: every vehicle's margin to the lane limit at the
+/// chainage where it peaked, one marker series per class, the supports marked (the
+/// boundaries of the named sections) and the lane limit at 0.
+pub fn event_risk_map(
+    title: &str,
+    vehicles: &[VehicleMargin],
+    sections: &[crate::operations::Section],
+) -> Figure {
+    let mut classes: Vec<&str> = Vec::new();
+    for v in vehicles {
+        if !classes.contains(&v.class.as_str()) {
+            classes.push(&v.class);
+        }
+    }
+    // More classes than colours: the rest share the last series, named so.
+    let shown = classes.len().min(MAX_LINES);
+    let series_of = |class: &str| {
+        classes
+            .iter()
+            .position(|c| *c == class)
+            .map_or(0, |i| i.min(shown - 1))
+    };
+    let mut lines: Vec<Line> = (0..shown)
+        .map(|i| {
+            let label = if i + 1 == shown && classes.len() > shown {
+                format!("{} others", classes.len() - shown + 1)
+            } else {
+                classes[i].to_owned()
+            };
+            let mut style = Style::nth(i, true);
+            style.line = false;
+            Line {
+                label,
+                points: Vec::new(),
+                style,
+            }
+        })
+        .collect();
+    for v in vehicles {
+        lines[series_of(&v.class)]
+            .points
+            .push((v.chainage_at_peak_m, v.margin_m));
+    }
+    for l in &mut lines {
+        let n = l.points.len();
+        l.label = format!("{} ({n})", l.label);
+    }
+    // Section `A1-P1` runs from support A1 to support P1; `start-` and `-end` are the
+    // deck's ends, `deck` a bridge without named supports.
+    let mut marks: Vec<Mark> = Vec::new();
+    for s in sections {
+        let mut ends = s.name.splitn(2, '-');
+        for (name, x) in [(ends.next(), s.from_m), (ends.next(), s.to_m)] {
+            if let Some(name) =
+                name.filter(|n| !n.is_empty() && !["start", "end", "deck"].contains(n))
+            {
+                if !marks.iter().any(|m| m.name == name) {
+                    marks.push(Mark {
+                        name: name.to_owned(),
+                        x,
+                    });
+                }
+            }
+        }
+    }
+    Figure {
+        title: title.to_owned(),
+        x_label: "chainage where its lateral displacement peaked [m]".to_owned(),
+        x_range: None,
+        panels: vec![Panel {
+            heading: None,
+            y_label: "margin to the lane limit [m]".to_owned(),
+            lines,
+            references: vec![Reference {
+                label: "lane limit (margin 0; below: beyond its lane)".to_owned(),
+                y: vec![0.0],
+            }],
+            y_range: None,
+            y_includes_zero: true,
+        }],
+        columns: 1,
+        shared_y: false,
+        bands: Vec::new(),
+        marks,
+    }
+}

@@ -132,6 +132,33 @@ fn fragility_figure(vehicles: &[&str]) -> Figure {
     fragility(&curves, &names(1), "Example cable-stayed bridge")
 }
 
+fn event_figure() -> Figure {
+    let classes = [
+        "car", "bus", "truck", "tram", "van", "lorry", "coach", "taxi", "bike", "cab",
+    ];
+    let vehicles: Vec<charts::VehicleMargin> = (0..1000)
+        .map(|i| charts::VehicleMargin {
+            class: classes[i % classes.len()].to_owned(),
+            chainage_at_peak_m: -5.0 + 1340.0 * i as f64 / 1000.0,
+            margin_m: 0.6 * ((i as f64) * 0.37).sin(),
+        })
+        .collect();
+    let s = supports();
+    let sections: Vec<crate::operations::Section> = s
+        .windows(2)
+        .map(|w| crate::operations::Section {
+            name: format!("{}-{}", w[0].name, w[1].name),
+            from_m: w[0].chainage_m,
+            to_m: w[1].chainage_m,
+        })
+        .collect();
+    charts::event_risk_map(
+        "Example viaduct: margin of its 1000 vehicles, advice closed — a record",
+        &vehicles,
+        &sections,
+    )
+}
+
 /// Every figure the service draws, in the shapes that crowd a plot most.
 pub(crate) fn every_figure() -> Vec<(&'static str, Figure)> {
     let three = ["car", "bus", "truck"];
@@ -162,6 +189,7 @@ pub(crate) fn every_figure() -> Vec<(&'static str, Figure)> {
             ),
         ),
         ("history", history_figure()),
+        ("event-risk-map", event_figure()),
         ("fragility", fragility_figure(&["bus"])),
         ("fragility-by-vehicle", fragility_figure(&three)),
     ]
@@ -239,6 +267,24 @@ fn lines_beyond_what_a_legend_tells_apart_go_to_small_multiples() {
         assert_eq!(colours, distinct, "colours repeat within a panel");
     }
     assert!(pga.shared_legend(), "the vehicles' panels share one legend");
+    // Ten classes on an event's map: seven series and one of the other three.
+    let event = event_figure();
+    let labels: Vec<&str> = event.panels[0]
+        .lines
+        .iter()
+        .map(|l| l.label.as_str())
+        .collect();
+    assert_eq!(labels.len(), charts::MAX_LINES);
+    assert_eq!(labels[7], "3 others (300)");
+    assert_eq!(
+        event.panels[0]
+            .lines
+            .iter()
+            .map(|l| l.points.len())
+            .sum::<usize>(),
+        1000
+    );
+    assert_eq!(event.marks.len(), 28, "every support of the sections");
     let history = history_figure();
     let labels: Vec<&str> = history.panels.iter().map(|p| p.y_label.as_str()).collect();
     assert_eq!(

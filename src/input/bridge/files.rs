@@ -78,15 +78,34 @@ fn guess_format(name: &str) -> DeckFormat {
     }
 }
 
+/// Why a set of deck files is not a deck response.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum DeckFilesError {
+    /// No response file at all.
+    #[error("no deck response file")]
+    NoResponseFile,
+    /// Response files of a format whose nodes are not inside them, without a node table.
+    #[error("the deck node table (CSV: node id, chainage) is missing")]
+    MissingNodeTable,
+    /// A file that does not read, or files that do not go together; the message names
+    /// the file and line.
+    #[error("{0}")]
+    Invalid(String),
+}
+
+fn invalid(e: impl ToString) -> DeckFilesError {
+    DeckFilesError::Invalid(e.to_string())
+}
+
 /// Reads a deck response: `table` is the node table (ignored for JSON, whose nodes are
 /// inside), `responses` the response files.
 pub fn read_deck_files(
     table: Option<NamedText<'_>>,
     responses: &[NamedText<'_>],
     options: &DeckFileOptions,
-) -> Result<DeckRecording, String> {
+) -> Result<DeckRecording, DeckFilesError> {
     let Some(first) = responses.first() else {
-        return Err("no deck response file".into());
+        return Err(DeckFilesError::NoResponseFile);
     };
     let format = options.format.unwrap_or_else(|| guess_format(first.name));
     let reference = if options.relative {
@@ -96,45 +115,47 @@ pub fn read_deck_files(
     };
     if format == DeckFormat::Json {
         let [file] = responses else {
-            return Err("a JSON deck response is one file (its nodes are inside it)".into());
+            return Err(invalid(
+                "a JSON deck response is one file (its nodes are inside it)",
+            ));
         };
-        return read_json(file.text, file.name).map_err(|e| e.to_string());
+        return read_json(file.text, file.name).map_err(invalid);
     }
-    let table = table.ok_or("the deck node table (CSV: node id, chainage) is missing")?;
-    let nodes = read_node_table(table.text, table.name).map_err(|e| e.to_string())?;
+    let table = table.ok_or(DeckFilesError::MissingNodeTable)?;
+    let nodes = read_node_table(table.text, table.name).map_err(invalid)?;
     match format {
         DeckFormat::Csv => {
             let [file] = responses else {
-                return Err("a wide-CSV deck response is one file".into());
+                return Err(invalid("a wide-CSV deck response is one file"));
             };
             let options = WideCsvOptions {
                 reference,
                 units: options.units,
             };
-            read_wide_csv(file.text, file.name, &nodes, &options).map_err(|e| e.to_string())
+            read_wide_csv(file.text, file.name, &nodes, &options).map_err(invalid)
         }
         DeckFormat::Opensees => {
             if !options.recorders.is_empty() && options.recorders.len() != responses.len() {
-                return Err(format!(
+                return Err(invalid(format!(
                     "{} recorder commands for {} response files: give one per file, in the same order",
                     options.recorders.len(),
                     responses.len()
-                ));
+                )));
             }
             let node_order: Vec<String> = nodes.iter().map(|n| n.id.clone()).collect();
             let mut files = Vec::with_capacity(responses.len());
             for (i, f) in responses.iter().enumerate() {
                 let layout = match options.recorders.get(i) {
                     Some(command) => {
-                        RecorderLayout::from_command(command, f.name).map_err(|e| e.to_string())?
+                        RecorderLayout::from_command(command, f.name).map_err(invalid)?
                     }
                     None => {
                         let dof = dof_from_name(f.name).ok_or_else(|| {
-                            format!(
+                            invalid(format!(
                                 "{}: cannot tell its direction; name it *_X, *_Y, *_Z (or *_RX), \
                                  or give its OpenSees recorder command",
                                 f.name
-                            )
+                            ))
                         })?;
                         RecorderLayout::explicit(node_order.clone(), vec![dof], true)
                     }
@@ -146,7 +167,7 @@ pub fn read_deck_files(
                 units: options.units,
                 ..OpenSeesOptions::default()
             };
-            read_opensees(&files, &nodes, &options).map_err(|e| e.to_string())
+            read_opensees(&files, &nodes, &options).map_err(invalid)
         }
         DeckFormat::Json => unreachable!("handled above"),
     }
@@ -172,7 +193,8 @@ mod tests {
             text: "0 1 2 3\n0.01 1 2 3\n",
         }];
         let err = read_deck_files(None, &resp, &DeckFileOptions::default()).unwrap_err();
-        assert!(err.contains("node table"), "{err}");
+        assert_eq!(err, DeckFilesError::MissingNodeTable);
+        assert!(err.to_string().contains("node table"), "{err}");
         let table = NamedText {
             name: "nodes.csv",
             text: "node_id,x_m\n1,0\n2,10\n3,20\n",
@@ -181,7 +203,9 @@ mod tests {
             name: "deck.out",
             text: "0 1 2 3\n",
         }];
-        let err = read_deck_files(Some(table), &unnamed, &DeckFileOptions::default()).unwrap_err();
+        let err = read_deck_files(Some(table), &unnamed, &DeckFileOptions::default())
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("deck.out: cannot tell its direction"), "{err}");
         let r = read_deck_files(Some(table), &resp, &DeckFileOptions::default()).unwrap();
         assert_eq!((r.nodes.len(), r.n_steps), (3, 2));

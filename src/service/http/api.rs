@@ -125,6 +125,7 @@ fn json_routes() -> OpenApiRouter<ApiState> {
         .routes(routes!(in_service::bridge_status))
         .routes(routes!(events::get_event))
         .routes(routes!(events::get_event_bridge))
+        .routes(routes!(events::event_bridge_plot))
         .routes(routes!(events::event_events))
         .routes(routes!(events::cancel_event))
         .routes(routes!(

@@ -633,6 +633,17 @@ pub async fn get_event_bridge(
     Path((id, bridge)): Path<(String, String)>,
 ) -> Result<Json<BridgeOutcome>, ApiError> {
     let (_, request) = event_job(&state, &tenant, &id).await?;
+    Ok(Json(bridge_outcome(&state, &id, &request, &bridge).await?))
+}
+
+/// The stored outcome of `bridge` in event `id`; 404 when it is not in the event or not
+/// assessed yet.
+async fn bridge_outcome(
+    state: &ApiState,
+    id: &str,
+    request: &EventJob,
+    bridge: &str,
+) -> Result<BridgeOutcome, ApiError> {
     let index = request
         .bridges
         .iter()
@@ -641,15 +652,69 @@ pub async fn get_event_bridge(
     let stored = state
         .shared
         .store
-        .runs_page(&id, index as i64 - 1, 1)
+        .runs_page(id, index as i64 - 1, 1)
         .await?;
     let (_, text) = stored
         .into_iter()
         .find(|(i, _)| *i == index as i64)
         .ok_or_else(|| ApiError::NotFound(format!("bridge {bridge} is not assessed yet")))?;
-    Ok(Json(
-        serde_json::from_str(&text).map_err(|e| ApiError::Internal(e.to_string()))?,
-    ))
+    serde_json::from_str(&text).map_err(|e| ApiError::Internal(e.to_string()))
+}
+
+/// `GET /v1/events/{id}/bridges/{bridge}/{plot}`: `risk-map.svg` or `risk-map.png`.
+#[utoipa::path(get, path = "/v1/events/{id}/bridges/{bridge}/{plot}", tag = "events",
+    params(("id" = String, Path, description = "The event's id"), ("bridge" = String, Path, description = "The bridge's id"),
+           ("plot" = String, Path, description = "`risk-map.svg` or `risk-map.png` (bare `risk-map`: by `Accept`): every vehicle's margin to the lane limit at the chainage where it peaked, by class, the supports marked (docs/plots.md)", example = "risk-map.png")),
+    responses(
+        (status = 200, description = "The bridge's risk map in this event, titled with the bridge, the advice and the record", content(
+            (String = "image/svg+xml"),
+            (super::forms::PngImage = "image/png"))),
+        (status = 404, description = "No such event, bridge in it or plot, or not assessed yet", body = super::openapi::Problem, content_type = "application/problem+json"),
+    ))]
+pub async fn event_bridge_plot(
+    State(state): State<ApiState>,
+    Tenant(tenant): Tenant,
+    Path((id, bridge, plot)): Path<(String, String, String)>,
+    headers: axum::http::HeaderMap,
+) -> Result<Response, ApiError> {
+    let (name, format) = super::studies::plot_format(&plot, &headers);
+    if name != "risk-map" {
+        return Err(ApiError::NotFound(format!(
+            "no plot `{plot}` of an event's bridge: risk-map.svg or risk-map.png"
+        )));
+    }
+    let (_, request) = event_job(&state, &tenant, &id).await?;
+    let outcome = bridge_outcome(&state, &id, &request, &bridge).await?;
+    let level = outcome
+        .level
+        .as_deref()
+        .map(|l| format!(", advice {l}"))
+        .unwrap_or_default();
+    let record = state
+        .shared
+        .store
+        .ground_motion(&outcome.record.ground_motion)
+        .await?
+        .map_or_else(|| outcome.record.ground_motion.clone(), |g| g.0.name);
+    let title = format!(
+        "{}: margin to the lane limit of its {} vehicles{level} — {record}, {}",
+        outcome.name,
+        outcome.vehicles.len(),
+        request.origin_time
+    );
+    let vehicles: Vec<crate::plot::charts::VehicleMargin> = outcome
+        .vehicles
+        .iter()
+        .map(|v| crate::plot::charts::VehicleMargin {
+            class: v.vehicle.clone(),
+            chainage_at_peak_m: v.chainage_at_peak_m,
+            margin_m: v.margin_m,
+        })
+        .collect();
+    let sections: Vec<crate::operations::Section> =
+        outcome.sections.iter().map(|s| s.section.clone()).collect();
+    let figure = crate::plot::charts::event_risk_map(&title, &vehicles, &sections);
+    super::studies::plot_response(&figure, format)
 }
 
 /// `GET /v1/policy`.

@@ -663,7 +663,7 @@ pub async fn upload_bridge_response(
             units,
         };
         let table_ref = table.as_ref().map(|(name, text)| NamedText { name, text });
-        let recording = read_deck_files(table_ref, &named, &options)?;
+        let recording = read_deck_files(table_ref, &named, &options).map_err(|e| e.to_string())?;
         let file = responses.first().map(|(n, _)| n.clone()).unwrap_or_default();
         let (deck, notes) = absolute_deck(&recording, &ground, &file).map_err(|e| e.to_string())?;
         // The solver must accept it before it is stored.
