@@ -10,7 +10,8 @@ use std::net::TcpListener;
 use std::time::{Duration, Instant};
 
 use common::{
-    client, create_key_of, get_json, receiver, receiver_on, Backend, Db, Received, Receiver, Server,
+    client, create_key_of, get_json, receiver, receiver_on, traffic, Backend, Db, Received,
+    Receiver, Server,
 };
 use quakedrive::service::webhooks::signing::verify;
 use serde_json::{json, Value};
@@ -21,24 +22,6 @@ const WEBHOOK_FLAGS: [&str; 4] = [
     "--webhook-retry-schedule",
     "200ms,200ms,200ms",
 ];
-
-/// A traffic snapshot of `n` vehicles spread along the viaduct, both directions.
-fn traffic(n: usize) -> Value {
-    let classes = ["car", "bus", "truck"];
-    let vehicles: Vec<Value> = (0..n)
-        .map(|i| {
-            json!({
-                "label": format!("V{i:03}"),
-                "vehicle": classes[i % 3],
-                "chainage_m": 20.0 + 1290.0 * i as f64 / n as f64,
-                "speed_m_s": 12.0 + (i % 7) as f64 * 3.0,
-                "lane_offset_m": if i % 2 == 0 { 1.75 } else { -1.75 },
-                "travel": if i % 2 == 0 { "increasing_chainage" } else { "decreasing_chainage" },
-            })
-        })
-        .collect();
-    json!({ "vehicles": vehicles })
-}
 
 fn post(c: &reqwest::blocking::Client, s: &Server, path: &str, body: &Value) -> (u16, Value) {
     let r = c.post(s.url(path)).json(body).send().unwrap();

@@ -303,19 +303,9 @@ fn an_events_risk_map_of_a_bridge_marks_its_vehicles_and_supports() {
     let s = Server::start(&db, &[]);
     let c = client();
     // 300 vehicles along the embedded viaduct (in service from the first start).
-    let classes = ["car", "bus", "truck"];
-    let vehicles: Vec<Value> = (0..300)
-        .map(|i| {
-            json!({"label": format!("V{i:03}"), "vehicle": classes[i % 3],
-                   "chainage_m": 20.0 + 1290.0 * i as f64 / 300.0,
-                   "speed_m_s": 12.0 + (i % 7) as f64 * 3.0,
-                   "lane_offset_m": if i % 2 == 0 { 1.75 } else { -1.75 },
-                   "travel": if i % 2 == 0 { "increasing_chainage" } else { "decreasing_chainage" }})
-        })
-        .collect();
     let r = c
         .put(s.url("/v1/bridges/example-viaduct/traffic"))
-        .json(&json!({ "vehicles": vehicles }))
+        .json(&common::traffic(300))
         .send()
         .unwrap();
     assert_eq!(r.status().as_u16(), 200);

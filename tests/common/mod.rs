@@ -397,3 +397,21 @@ pub fn receiver_on(listener: std::net::TcpListener, script: Vec<u16>) -> Receive
 pub fn receiver(script: Vec<u16>) -> Receiver {
     receiver_on(std::net::TcpListener::bind("127.0.0.1:0").unwrap(), script)
 }
+
+/// A traffic snapshot of `n` vehicles spread along the viaduct, both directions.
+pub fn traffic(n: usize) -> Value {
+    let classes = ["car", "bus", "truck"];
+    let vehicles: Vec<Value> = (0..n)
+        .map(|i| {
+            serde_json::json!({
+                "label": format!("V{i:03}"),
+                "vehicle": classes[i % 3],
+                "chainage_m": 20.0 + 1290.0 * i as f64 / n as f64,
+                "speed_m_s": 12.0 + (i % 7) as f64 * 3.0,
+                "lane_offset_m": if i % 2 == 0 { 1.75 } else { -1.75 },
+                "travel": if i % 2 == 0 { "increasing_chainage" } else { "decreasing_chainage" },
+            })
+        })
+        .collect();
+    serde_json::json!({ "vehicles": vehicles })
+}
