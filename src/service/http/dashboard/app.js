@@ -293,7 +293,9 @@ function riskMap(outcome, supports) {
     ...sections.flatMap((s) => [s.from_m, s.to_m]),
     ...vehicles.map((v) => v.chainage_at_peak_m),
   ];
-  const x0 = Math.min(...xs), x1 = Math.max(...xs);
+  // Padded by 2 % of the span, so that a marker at a deck end is not cut by the frame.
+  const xPad = (Math.max(...xs) - Math.min(...xs)) * 0.02;
+  const x0 = Math.min(...xs) - xPad, x1 = Math.max(...xs) + xPad;
   const margins = vehicles.map((v) => v.margin_m);
   // A twentieth of the range beyond the extremes, so that no marker is cut by the frame.
   const lo = Math.min(-0.2, ...margins), hi = Math.max(0.2, ...margins);
