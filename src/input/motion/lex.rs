@@ -160,6 +160,28 @@ pub(crate) fn is_numeric_line(line: &str) -> bool {
     any
 }
 
+/// Whether every token of the line is a number or a number too large to be finite
+/// (`1e309`, `inf`, `NaN`): a data line with a bad value, not header text.
+pub(crate) fn is_number_shaped_line(line: &str) -> bool {
+    let mut any = false;
+    for tok in tokens(line) {
+        if parse_number(tok) == Err(NumError::NotNumber) {
+            return false;
+        }
+        any = true;
+    }
+    any
+}
+
+/// A time column that increases uniformly from near 0 for its first `at` values and then
+/// goes back (or stands still) at index `at`: time written out of order, not a component.
+pub(crate) fn time_going_back(t: &[f64], at: usize) -> bool {
+    if at < 3 {
+        return false;
+    }
+    matches!(time_grid(&t[..at]), Grid::Uniform { dt, t0 } if starts_near_zero(t0, dt))
+}
+
 /// A repeated Fortran edit descriptor such as `8F10.5`, `(1E15.6)` or `16I5`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) struct FixedFormat {

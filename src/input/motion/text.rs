@@ -117,7 +117,9 @@ pub(crate) fn looks_like(head: &[&str]) -> bool {
     let Some(first) = body.iter().position(|l| lex::is_numeric_line(l)) else {
         return false;
     };
-    first <= 10 && body[first..].iter().all(|l| lex::is_numeric_line(l))
+    // A later line with a value too large to be finite is still a line of this file (the
+    // reader names it), not a sign of another format.
+    first <= 10 && body[first..].iter().all(|l| lex::is_number_shaped_line(l))
 }
 
 pub(crate) fn is_comment(trimmed: &str) -> bool {
@@ -162,7 +164,9 @@ impl Table {
                     start,
                     count,
                 }),
-                Err(_) if rows.is_empty() => hints.read(t, i + 1),
+                // Text above the numbers is header; a line of numbers with one that is
+                // not finite (`1e309`) is a data line with a bad value.
+                Err(_) if rows.is_empty() && !lex::is_number_shaped_line(t) => hints.read(t, i + 1),
                 Err(bad) => {
                     let message = bad.message("numbers; mark comment lines with #, %, ; or !");
                     return Err(InputError::at_line(file, i + 1, message));
@@ -429,8 +433,23 @@ impl Layout {
         if c == 1 || last_short {
             return Ok(Layout::Series { per_line: c });
         }
-        let grid = lex::time_grid(&table.column(rows, c, 0));
+        let first_column = table.column(rows, c, 0);
+        let grid = lex::time_grid(&first_column);
         match grid {
+            Grid::NotIncreasing(at) if lex::time_going_back(&first_column, at) => {
+                Err(InputError::at_line(
+                    file,
+                    rows[at].line,
+                    format!(
+                        "the first column is time (from {} s by {} s) but goes back here, from {} to {} s; \
+                         a time column must increase by a constant step",
+                        lex::show(first_column[0]),
+                        lex::show(first_column[1] - first_column[0]),
+                        lex::show(first_column[at - 1]),
+                        lex::show(first_column[at])
+                    ),
+                ))
+            }
             Grid::Uniform { dt, t0 } if lex::starts_near_zero(t0, dt) => {
                 Ok(Layout::TimeColumns { columns: c, dt, t0 })
             }
@@ -640,6 +659,39 @@ mod tests {
         assert!((c.dt_s - 0.02).abs() < 1e-15);
         assert_eq!(c.accel_m_s2.len(), 3);
         assert!((c.accel_m_s2[1] + 0.2 * 9.80665).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_value_too_large_to_be_finite_is_named_at_its_line_first_or_later() {
+        let o = opts(Some(0.01), Some(AccelUnits::G));
+        // On the first line it is not taken for a header (the series would lose a sample).
+        let e = read("1e309\n0.1\n0.2\n0.3\n", &o).unwrap_err().to_string();
+        assert!(e.contains("line 1") && e.contains("1e309"), "{e}");
+        let e = read("0.1\n0.2\n1e309\n0.3\n", &o).unwrap_err().to_string();
+        assert!(e.contains("line 3") && e.contains("1e309"), "{e}");
+        // And a file with such a line is still seen as plain text.
+        let lines = ["0.1", "0.2", "1e309", "0.3"];
+        assert!(looks_like(&lines));
+        assert!(!looks_like(&["Acceleration record", "of station X"]));
+    }
+
+    #[test]
+    fn a_time_column_that_goes_back_is_named_as_time() {
+        let o = opts(None, Some(AccelUnits::G));
+        let e = read("0.00 0.1\n0.01 0.2\n0.02 0.3\n0.015 0.1\n0.04 0.2\n", &o)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("line 4") && e.contains("goes back") && e.contains("from 0.02 to 0.015 s"),
+            "{e}"
+        );
+        // Two components whose first happens to rise twice stay components.
+        let r = read(
+            "0.00 0.1\n0.02 0.2\n0.01 0.3\n",
+            &opts(Some(0.01), Some(AccelUnits::G)),
+        )
+        .unwrap();
+        assert_eq!(r.components.len(), 2);
     }
 
     #[test]
