@@ -501,6 +501,21 @@ fn bad_uploads_name_the_problem(backend: Backend) {
         assert_eq!(code, status, "{query}: {text}");
         assert!(text.contains(expected), "{query}: {text}");
     }
+    // A multipart part past the limit is the limit's 413 as a problem document, not a
+    // broken body's 400 (the form written out, so that it goes as one body, as the raw
+    // upload above).
+    let mut form = b"--XBOUNDARYX\r\nContent-Disposition: form-data; name=\"file\"; filename=\"big.txt\"\r\n\r\n".to_vec();
+    form.extend(std::iter::repeat_n(b'1', 2 * 1024 * 1024));
+    form.extend_from_slice(b"\r\n--XBOUNDARYX--\r\n");
+    let r = c
+        .post(s.url("/v1/ground-motions/files?units=g"))
+        .header("content-type", "multipart/form-data; boundary=XBOUNDARYX")
+        .body(form)
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 413);
+    assert_eq!(r.headers()["content-type"], "application/problem+json");
+    assert!(r.text().unwrap().contains("upload-limit-mib"));
     let r = c
         .post(s.url("/v1/bridge-responses?ground_motion=nope"))
         .body("x")

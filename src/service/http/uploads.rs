@@ -56,11 +56,19 @@ pub(crate) async fn uploads(request: Request, default_name: &str) -> Result<Vec<
     let mut multipart = Multipart::from_request(request, &())
         .await
         .map_err(|e| ApiError::BadRequest(format!("multipart body: {e}")))?;
+    // A part beyond the body limit is the upload limit's 413, not a broken body's 400.
+    let part_error = |what: String, e: axum::extract::multipart::MultipartError| {
+        if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
+            body_error(e.status(), format!("{what}: {}", e.body_text()))
+        } else {
+            ApiError::BadRequest(format!("{what}: {e}"))
+        }
+    };
     let mut out = Vec::new();
     while let Some(part) = multipart
         .next_field()
         .await
-        .map_err(|e| ApiError::BadRequest(format!("multipart body: {e}")))?
+        .map_err(|e| part_error("multipart body".into(), e))?
     {
         let field = part.name().unwrap_or("file").to_owned();
         let name = part
@@ -70,7 +78,7 @@ pub(crate) async fn uploads(request: Request, default_name: &str) -> Result<Vec<
         let bytes = part
             .bytes()
             .await
-            .map_err(|e| ApiError::BadRequest(format!("part `{field}`: {e}")))?;
+            .map_err(|e| part_error(format!("part `{field}`"), e))?;
         out.push(Upload { field, name, bytes });
     }
     Ok(out)
