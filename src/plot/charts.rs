@@ -464,8 +464,10 @@ pub fn fragility(curves: &[FragilityCurve], field_names: &[String], place: &str)
     let top = if top > 0.0 { top * 1.05 } else { 1.0 };
     let mut panels = Vec::new();
     for (heading, of) in groups {
-        let mut lines = Vec::new();
-        for chunk in of.chunks(MAX_LINES / 2) {
+        // Two lines a curve: four curves a panel, each in its own colour.
+        let chunks = of.len().div_ceil(MAX_LINES / 2);
+        for (k, chunk) in of.chunks(MAX_LINES / 2).enumerate() {
+            let mut lines = Vec::new();
             for (i, c) in chunk.iter().enumerate() {
                 let mut name = Vec::new();
                 if heading.is_none() {
@@ -526,15 +528,18 @@ pub fn fragility(curves: &[FragilityCurve], field_names: &[String], place: &str)
                     });
                 }
             }
+            panels.push(Panel {
+                heading: match &heading {
+                    Some(h) if chunks > 1 => Some(format!("{h} ({} of {chunks})", k + 1)),
+                    h => h.clone(),
+                },
+                y_label: "probability of leaving the lane".to_owned(),
+                lines,
+                references: Vec::new(),
+                y_range: Some((-0.03, 1.03)),
+                y_includes_zero: true,
+            });
         }
-        panels.push(Panel {
-            heading,
-            y_label: "probability of leaving the lane".to_owned(),
-            lines,
-            references: Vec::new(),
-            y_range: Some((-0.03, 1.03)),
-            y_includes_zero: true,
-        });
     }
     let columns = if panels.len() > 1 { 2 } else { 1 };
     Figure {

@@ -285,6 +285,23 @@ fn lines_beyond_what_a_legend_tells_apart_go_to_small_multiples() {
         1000
     );
     assert_eq!(event.marks.len(), 28, "every support of the sections");
+    // A vehicle under six earthquakes: its curves in panels of four, no colour repeated.
+    let six = fragility_figure(&["bus"; 6]);
+    assert_eq!(six.panels.len(), 2);
+    assert_eq!(six.panels[1].heading.as_deref(), Some("bus (2 of 2)"));
+    for p in &six.panels {
+        let mut colours: Vec<_> = p
+            .lines
+            .iter()
+            .filter(|l| !l.style.line)
+            .map(|l| l.style.colour)
+            .collect();
+        let n = colours.len();
+        colours.sort_unstable();
+        colours.dedup();
+        assert_eq!(colours.len(), n, "colours repeat in {:?}", p.heading);
+        assert!(p.lines.len() <= charts::MAX_LINES);
+    }
     let history = history_figure();
     let labels: Vec<&str> = history.panels.iter().map(|p| p.y_label.as_str()).collect();
     assert_eq!(
