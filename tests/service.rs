@@ -2169,7 +2169,7 @@ fn bridge_models_give_deck_responses_without_an_fe_program(backend: Backend) {
 
     // Bad input, named.
     let form = reqwest::blocking::multipart::Form::new()
-        .part("modes", part(&modes.replace("0.02", "2"), "modes.csv"))
+        .part("modes", part(&modes.replace("0.02", "-0.02"), "modes.csv"))
         .part("shapes", part(&shapes, "shapes.csv"))
         .part("nodes", part(nodes, "nodes.csv"));
     let r = c

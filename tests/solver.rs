@@ -438,10 +438,11 @@ fn the_window_follows_the_ground_pga_and_the_vehicle_leaves_the_deck() {
     assert_eq!((s.window_start_s, s.window_end_s), (t_pga, t_pga + 5.0));
     assert_eq!(s.ground_pga.value, pga);
     assert!(s.started_on_deck);
-    // Node 85 is 90 m from the end: at 30 m/s the truck leaves after ~3 s.
+    // Node 85 is 90 m from the end: at 30 m/s the truck has left once its rear axle is
+    // past the end, after ~3 s.
     let left = s.left_deck_at_s.expect("left the deck");
     let node85 = field.deck().unwrap().chainage_m()[84];
-    let expected = (1330.0 - node85) / 30.0;
+    let expected = (1330.0 - node85 + scenario.vehicle.cg_to_rear_axle_m) / 30.0;
     assert!((left - expected).abs() < 0.05, "{left} vs {expected}");
     assert!(s.max_lateral_displacement.value >= s.max_lateral_displacement_window.value);
 }
@@ -765,4 +766,73 @@ fn a_run_asked_only_for_its_window_ends_with_it_and_loses_nothing_of_it() {
     let s = simulate(&field, &early, &options, None).unwrap().summary;
     assert_eq!(s.end, RunEnd::EndOfRun);
     assert!((s.ended_at_s - 2.0 - (field.duration_s() - 2.0)).abs() < options.dt_s);
+}
+
+/// A vehicle parked on the first or the last deck node stays on the deck: it moves by
+/// micrometres under the shaking (rolling resistance holds it), far less than any real
+/// departure, and must not be reported as leaving the deck in its first sub-step.
+#[test]
+fn a_vehicle_parked_at_a_deck_end_does_not_leave_the_deck() {
+    let field = example_field();
+    let last = field.deck().unwrap().chainage_m().len();
+    for (node, travel) in [
+        (1, quakedrive::sim::Travel::IncreasingChainage),
+        (1, quakedrive::sim::Travel::DecreasingChainage),
+        (last, quakedrive::sim::Travel::IncreasingChainage),
+        (last, quakedrive::sim::Travel::DecreasingChainage),
+    ] {
+        for preset in Preset::ALL {
+            let mut scenario =
+                Scenario::new(VehicleParams::preset(preset), Origin::DeckNode(node), 0.0);
+            scenario.travel = travel;
+            scenario.duration_s = Some(10.0);
+            let s = run(&field, &scenario).summary;
+            assert!(s.started_on_deck, "node {node}");
+            assert_eq!(
+                s.left_deck_at_s, None,
+                "{preset:?} parked at node {node}, {travel:?}: moved {} m along",
+                s.max_longitudinal_deviation.value
+            );
+        }
+    }
+}
+
+/// A record whose vertical peak is the larger: the window is anchored on the horizontal
+/// PGA by default (as PGA scaling and operators' PGA are), on any component when asked.
+#[test]
+fn the_window_anchors_on_the_horizontal_pga_unless_asked_otherwise() {
+    // Lateral pulse of 1.5 m/s^2 peaking at 2 s, vertical of 4 m/s^2 peaking at 5 s.
+    let pulse = |t: f64, at: f64| (-((t - at) / 0.2).powi(2)).exp();
+    let field = road(10.0, |t| [0.0, 1.5 * pulse(t, 2.0), 4.0 * pulse(t, 5.0)]);
+    let mut scenario = car_at(20.0);
+    let s = run(&field, &scenario).summary;
+    assert!(
+        (s.window_start_s - 2.0).abs() < 1e-9,
+        "{}",
+        s.window_start_s
+    );
+    assert!(
+        (s.ground_pga.value - 1.5).abs() < 1e-9,
+        "{:?}",
+        s.ground_pga
+    );
+    for (component, at, peak) in [
+        (quakedrive::sim::PgaComponent::Any, 5.0, 4.0),
+        (quakedrive::sim::PgaComponent::Z, 5.0, 4.0),
+        (quakedrive::sim::PgaComponent::Y, 2.0, 1.5),
+        (quakedrive::sim::PgaComponent::X, 0.0, 0.0),
+    ] {
+        scenario.window = SummaryWindow::AfterGroundPga {
+            duration_s: 5.0,
+            component,
+        };
+        let s = run(&field, &scenario).summary;
+        assert!(
+            (s.window_start_s - at).abs() < 1e-9,
+            "{component:?}: {}",
+            s.window_start_s
+        );
+        assert!((s.window_end_s - at - 5.0).abs() < 1e-9);
+        assert!((s.ground_pga.value - peak).abs() < 1e-9, "{component:?}");
+    }
 }

@@ -563,6 +563,10 @@ struct RunArgs {
     /// Length [s] of the summary window after the ground motion's PGA.
     #[arg(long, default_value_t = 5.0)]
     window: f64,
+    /// The ground motion components whose peak anchors the window: `horizontal` (X and
+    /// Y, the default), `any`, `x`, `y` or `z`.
+    #[arg(long, default_value = "horizontal", value_parser = parse_pga_component)]
+    window_anchor: crate::sim::PgaComponent,
     /// Explicit summary window start, record time [s] (with --window-end).
     #[arg(long, requires = "window_end")]
     window_start: Option<f64>,
@@ -627,6 +631,20 @@ fn parse_integrator(text: &str) -> Result<crate::modal::Integrator, String> {
     }
 }
 
+fn parse_pga_component(text: &str) -> Result<crate::sim::PgaComponent, String> {
+    use crate::sim::PgaComponent;
+    match text {
+        "horizontal" => Ok(PgaComponent::Horizontal),
+        "any" => Ok(PgaComponent::Any),
+        "x" => Ok(PgaComponent::X),
+        "y" => Ok(PgaComponent::Y),
+        "z" => Ok(PgaComponent::Z),
+        other => Err(format!(
+            "`{other}`: give `horizontal`, `any`, `x`, `y` or `z`"
+        )),
+    }
+}
+
 fn parse_format(text: &str) -> Result<MotionFormat, String> {
     MotionFormat::parse(text)
 }
@@ -667,6 +685,7 @@ impl RunArgs {
             (Some(start_s), Some(end_s)) => SummaryWindow::Explicit { start_s, end_s },
             _ => SummaryWindow::AfterGroundPga {
                 duration_s: self.window,
+                component: self.window_anchor,
             },
         };
         Ok(scenario)

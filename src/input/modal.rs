@@ -374,7 +374,7 @@ mod tests {
             .to_string();
         assert!(e.contains("no shape of mode `2` at node `3`"), "{e}");
         let e = read_modal_csv(
-            &MODES.replace("0.02,0,100", "1.5,0,100"),
+            &MODES.replace("0.02,0,100", "-0.5,0,100"),
             "modes.csv",
             &shapes(),
             "s.csv",

@@ -71,9 +71,14 @@ pub(crate) struct NigamJennings {
 }
 
 impl NigamJennings {
-    /// Step matrices for period `period_s` > 0, damping in [0, 1), step `dt_s` > 0
-    /// (validated by the callers).
+    /// Step matrices for period `period_s` > 0, damping ≥ 0, step `dt_s` > 0 (validated
+    /// by the callers). Below critical damping they are the closed form above; at and
+    /// above it (the high modes of a Rayleigh-damped structure) the same exact
+    /// first-order hold comes from a matrix exponential ([`Self::by_exponential`]).
     pub(crate) fn new(period_s: f64, damping: f64, dt_s: f64) -> Self {
+        if damping >= 1.0 {
+            return Self::by_exponential(period_s, damping, dt_s);
+        }
         let xi = damping;
         let w = 2.0 * std::f64::consts::PI / period_s;
         let sq = (1.0 - xi * xi).sqrt();
@@ -95,6 +100,41 @@ impl NigamJennings {
             b12: -e * (b2 * s / wd + b3 * c) - 1.0 / w2 + b3,
             b21: e * ((b2 + xi / w) * damped_c - (b3 + 1.0 / w2) * wd_s_xw_c) + 1.0 / (w2 * dt_s),
             b22: -e * (b2 * damped_c - b3 * wd_s_xw_c) - 1.0 / (w2 * dt_s),
+        }
+    }
+
+    /// The exact step of `x' = A x + b a_g` for `a_g` linear over the step, by Van Loan's
+    /// augmented exponential (as `sim::linear` discretises the vehicle's linear parts):
+    /// `exp([[A h, b h, 0], [0, 0, 1], [0, 0, 0]]) = [[Φ, Γ_a, Γ_b], ..]`, `G1 = Γ_b`,
+    /// `G0 = Γ_a − Γ_b`. Valid for any damping; used at ζ ≥ 1, where the closed form's
+    /// `ω_d` is zero or imaginary.
+    ///
+    /// The state is scaled to (ω u, u̇), so that `A h = [[0, ω h], [−ω h, −2ζω h]]` has
+    /// entries of one size and the exponential of a 200 Hz mode at 0.01 s keeps its
+    /// precision (unscaled, `ω² h` would be 10⁴ times `ω h`).
+    fn by_exponential(period_s: f64, damping: f64, dt_s: f64) -> Self {
+        let w = 2.0 * std::f64::consts::PI / period_s;
+        let h = dt_s;
+        let mut aug = nalgebra::Matrix4::<f64>::zeros();
+        aug[(0, 1)] = w * h;
+        aug[(1, 0)] = -w * h;
+        aug[(1, 1)] = -2.0 * damping * w * h;
+        // b = (0, −1): the load −a_g enters the velocity.
+        aug[(1, 2)] = -h;
+        aug[(2, 3)] = 1.0;
+        let e = aug.exp();
+        // Back from (ω u, u̇): Φ = D⁻¹ Φ' D and G = D⁻¹ G' with D = diag(ω, 1).
+        let (ga, gb) = ([e[(0, 2)], e[(1, 2)]], [e[(0, 3)], e[(1, 3)]]);
+        Self {
+            omega: w,
+            a11: e[(0, 0)],
+            a12: e[(0, 1)] / w,
+            a21: e[(1, 0)] * w,
+            a22: e[(1, 1)],
+            b11: (ga[0] - gb[0]) / w,
+            b12: gb[0] / w,
+            b21: ga[1] - gb[1],
+            b22: gb[1],
         }
     }
 
@@ -302,6 +342,89 @@ mod tests {
         // Undamped: the step overshoots to twice the static deflection.
         let s = response_spectrum(&a[..200], 0.01, &[0.5], 0.0).unwrap();
         assert_rel(s.sd_m[0], 2.0 * 2.0 / (w * w), 1e-3, "undamped step");
+    }
+
+    /// The exponential form is the same exact step as the closed form, wherever both
+    /// apply (below critical), from a mode far longer than the step to one far shorter.
+    #[test]
+    fn exponential_step_equals_the_closed_form_below_critical() {
+        for (period_s, xi) in [
+            (10.0, 0.0),
+            (1.0, 0.05),
+            (0.2, 0.5),
+            (0.05, 0.9),
+            (0.005, 0.99),
+        ] {
+            let closed = NigamJennings::new(period_s, xi, 0.01);
+            let by_exp = NigamJennings::by_exponential(period_s, xi, 0.01);
+            let w = closed.omega;
+            // Each entry relative to its row's scale in (u, u̇/ω) units.
+            let pairs = [
+                (closed.a11, by_exp.a11, 1.0),
+                (closed.a12, by_exp.a12, 1.0 / w),
+                (closed.a21, by_exp.a21, w),
+                (closed.a22, by_exp.a22, 1.0),
+                (closed.b11, by_exp.b11, 1.0 / (w * w)),
+                (closed.b12, by_exp.b12, 1.0 / (w * w)),
+                (closed.b21, by_exp.b21, 1.0 / w),
+                (closed.b22, by_exp.b22, 1.0 / w),
+            ];
+            for (k, (a, b, scale)) in pairs.into_iter().enumerate() {
+                assert!(
+                    (a - b).abs() <= 1e-9 * scale,
+                    "T = {period_s} s, ξ = {xi}, entry {k}: closed form {a}, exponential {b}"
+                );
+            }
+        }
+    }
+
+    /// Overdamped and critically damped oscillators (the high modes of a Rayleigh-damped
+    /// structure) against the closed-form step response from rest:
+    /// u(t) = −(a/ω²)·[1 − (λ₂e^{λ₁t} − λ₁e^{λ₂t})/(λ₂ − λ₁)], λ₁,₂ = −ω(ξ ∓ √(ξ²−1)),
+    /// and at ξ = 1, u(t) = −(a/ω²)·[1 − (1 + ωt)e^{−ωt}]. A constant input is linear
+    /// between samples, so the step must match to rounding.
+    #[test]
+    fn overdamped_and_critical_step_responses_match_closed_form() {
+        let (amp, dt) = (1.5, 0.01);
+        let a = vec![amp; 401];
+        for (period_s, xi) in [
+            (0.5, 1.0),
+            (0.5, 1.01),
+            (0.2, 1.59),
+            (0.005, 3.0),
+            (2.0, 20.0),
+        ] {
+            let r = sdof_response_any_damping(&a, dt, period_s, xi);
+            let w = 2.0 * PI / period_s;
+            let exact = |t: f64| {
+                let shape = if xi == 1.0 {
+                    (1.0 + w * t) * (-w * t).exp()
+                } else {
+                    let root = (xi * xi - 1.0).sqrt();
+                    let (l1, l2) = (-w * (xi - root), -w * (xi + root));
+                    (l2 * (l1 * t).exp() - l1 * (l2 * t).exp()) / (l2 - l1)
+                };
+                -amp / (w * w) * (1.0 - shape)
+            };
+            let scale = amp / (w * w);
+            for (i, u) in r.iter().enumerate() {
+                let want = exact(i as f64 * dt);
+                assert!(
+                    (u - want).abs() <= 1e-9 * scale,
+                    "T = {period_s} s, ξ = {xi}, t = {} s: {u} against {want}",
+                    i as f64 * dt
+                );
+            }
+        }
+    }
+
+    /// Displacements of an oscillator of any damping from rest (the spectra themselves
+    /// stay below critical, as design spectra are).
+    fn sdof_response_any_damping(a: &[f64], dt: f64, period_s: f64, xi: f64) -> Vec<f64> {
+        let nj = NigamJennings::new(period_s, xi, dt);
+        let mut u = Vec::new();
+        run_sdof(&nj, a, |x, _| u.push(x));
+        u
     }
 
     #[test]

@@ -50,7 +50,8 @@ fn invalid(field: impl Into<String>, message: impl Into<String>) -> ModalError {
 pub struct Mode {
     /// Natural period [s].
     pub period_s: f64,
-    /// Damping ratio (fraction of critical), 0 ≤ ζ < 1.
+    /// Damping ratio (fraction of critical), ζ ≥ 0; above 1 the mode is overdamped (the
+    /// high modes of stiffness-proportional damping) and still integrated exactly.
     pub damping_ratio: f64,
     /// Participation factors for ground acceleration in X, Y, Z: Γ = φᵀMι [kg^½] for
     /// mass-normalised shapes, L = φᵀMι [kg·(shape unit)] with `modal_mass_kg`.
@@ -86,14 +87,24 @@ pub struct ModalModel {
 pub const EFFECTIVE_MASS_WARNING: f64 = 0.9;
 
 impl ModalModel {
-    /// Checks every number: periods and masses positive, damping in [0, 1), shapes of
-    /// one value per node, all finite; nodes increasing in chainage.
+    /// Checks every number: periods and masses positive, damping ≥ 0, shapes of one
+    /// value per node, all finite; nodes increasing in chainage.
     ///
     /// # Errors
     ///
     /// [`ModalError::Invalid`] naming the mode (1-based, as FE programs count), the
     /// direction and the node.
     pub fn validate(&self) -> Result<(), ModalError> {
+        self.validate_modes(None)
+    }
+
+    /// As [`Self::validate`], with only the first `used` modes checked (all when `None`):
+    /// a response from the first 50 modes of an export does not depend on mode 190.
+    ///
+    /// # Errors
+    ///
+    /// As [`Self::validate`].
+    pub fn validate_modes(&self, used: Option<usize>) -> Result<(), ModalError> {
         if self.nodes.len() < 3 {
             return Err(invalid(
                 "nodes",
@@ -129,7 +140,12 @@ impl ModalModel {
                 return Err(invalid(field, format!("{m}: give a positive mass")));
             }
         }
-        for (i, mode) in self.modes.iter().enumerate() {
+        for (i, mode) in self
+            .modes
+            .iter()
+            .enumerate()
+            .take(used.unwrap_or(usize::MAX))
+        {
             let at = |f: &str| format!("mode {}: {f}", i + 1);
             if !(mode.period_s.is_finite() && mode.period_s > 0.0) {
                 return Err(invalid(
@@ -137,11 +153,13 @@ impl ModalModel {
                     format!("{}: give a positive period", mode.period_s),
                 ));
             }
-            if !(mode.damping_ratio.is_finite() && (0.0..1.0).contains(&mode.damping_ratio)) {
+            // Above 1 is an overdamped mode, as stiffness-proportional damping makes the
+            // high modes of an FE model: integrated exactly like the others.
+            if !(mode.damping_ratio.is_finite() && mode.damping_ratio >= 0.0) {
                 return Err(invalid(
                     at("damping_ratio"),
                     format!(
-                        "{}: give 0 to below 1 (a fraction of critical, not per cent; overdamped modes are not supported)",
+                        "{}: give a fraction of critical >= 0 (0.05 for 5 %, not per cent)",
                         mode.damping_ratio
                     ),
                 ));

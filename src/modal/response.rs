@@ -76,7 +76,7 @@ pub fn deck_response(
     ground: [&[f64]; 3],
     options: &ModalOptions,
 ) -> Result<DeckRecording, ModalError> {
-    model.validate()?;
+    model.validate_modes(options.modes)?;
     if !(ground_dt_s.is_finite() && ground_dt_s > 0.0) {
         return Err(invalid(
             "ground.dt_s",
@@ -267,6 +267,15 @@ mod tests {
     /// A lateral shear chain of `n` lumped masses on springs (the first tied to the
     /// ground), with Rayleigh damping: its modes from the symmetric eigen-solution.
     fn chain(n: usize) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, ModalModel) {
+        chain_damped(n, 0.3, 0.002)
+    }
+
+    /// [`chain`] with Rayleigh damping C = a_m M + b_k K.
+    fn chain_damped(
+        n: usize,
+        a_m: f64,
+        b_k: f64,
+    ) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, ModalModel) {
         let mass = |i: usize| 1.0e5 * (1.0 + 0.1 * i as f64);
         let spring = |i: usize| 4.0e8 * (1.0 + 0.05 * i as f64);
         let m = DMatrix::from_diagonal(&DVector::from_fn(n, |i, _| mass(i)));
@@ -282,7 +291,6 @@ mod tests {
         // M^-1/2 K M^-1/2 is symmetric: its eigenvectors give mass-normalised shapes.
         let m_half_inv = DMatrix::from_diagonal(&DVector::from_fn(n, |i, _| 1.0 / mass(i).sqrt()));
         let eigen = SymmetricEigen::new(&m_half_inv * &kk * &m_half_inv);
-        let (a_m, b_k) = (0.3, 0.002);
         let c = &m * a_m + &kk * b_k;
         let ones = DVector::from_element(n, 1.0);
         let modes = (0..n)
@@ -333,8 +341,46 @@ mod tests {
     /// ~(ω dt)²/12 of the highest mode's ≈ 1e-4) to within 1e-3 of the peak.
     #[test]
     fn modal_superposition_matches_a_direct_time_history_of_the_same_model() {
-        let n = 12;
-        let (m, kk, c, model) = chain(n);
+        matches_direct_time_history(chain(12));
+    }
+
+    /// Stiffness-proportional damping strong enough that the high modes are overdamped
+    /// (ζ up to 1.4, as an ordinary Rayleigh-damped FE model's modes above ~100 Hz are):
+    /// the exact step of those modes, against the same direct time history.
+    #[test]
+    fn overdamped_modes_of_rayleigh_damping_match_a_direct_time_history() {
+        let (m, kk, c, model) = chain_damped(12, 0.3, 0.02);
+        let overdamped = model.modes.iter().filter(|m| m.damping_ratio > 1.0).count();
+        assert!(
+            (3..12).contains(&overdamped),
+            "{overdamped} overdamped modes: the test must mix both kinds"
+        );
+        matches_direct_time_history((m, kk, c, model));
+    }
+
+    /// Only the modes used are checked: mode 4's bad period does not stop a response of
+    /// the first 3, and is named once it is used.
+    #[test]
+    fn only_the_modes_used_are_validated() {
+        let (_, _, _, mut model) = chain(6);
+        model.modes[3].period_s = f64::NAN;
+        let ag = record(101, 0.01);
+        let zero = vec![0.0; ag.len()];
+        let options = |modes| ModalOptions {
+            modes: Some(modes),
+            ..Default::default()
+        };
+        assert!(deck_response(&model, 0.01, [&zero, &ag, &zero], &options(3)).is_ok());
+        let e = deck_response(&model, 0.01, [&zero, &ag, &zero], &options(4))
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("mode 4: period_s"), "{e}");
+    }
+
+    fn matches_direct_time_history(
+        (m, kk, c, model): (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, ModalModel),
+    ) {
+        let n = model.nodes.len();
         let dt = 0.01;
         let ag = record(801, dt);
         let zero = vec![0.0; ag.len()];
@@ -469,7 +515,7 @@ mod tests {
     #[test]
     fn bad_models_and_records_are_named() {
         let (_, _, _, mut model) = chain(4);
-        model.modes[2].damping_ratio = 2.0;
+        model.modes[2].damping_ratio = -0.1;
         let e = model.validate().unwrap_err().to_string();
         assert!(e.starts_with("mode 3: damping_ratio"), "{e}");
         let (_, _, _, mut model) = chain(4);

@@ -47,6 +47,7 @@
 //! allocation, evaluates three weights once and then `3 nodes x 2 steps x 3
 //! directions` products.
 
+use super::scenario::PgaComponent;
 use crate::sim::error::{self, SimError};
 
 /// The zero acceleration, returned wherever a record gives no motion.
@@ -114,9 +115,8 @@ pub struct GroundMotion {
     /// Indexed by axis, then by time step.
     accel_m_s2: [Vec<f64>; 3],
     duration_s: f64,
-    /// Step and magnitude of the largest |a| over all components.
-    peak_step: usize,
-    peak_m_s2: f64,
+    /// Step and magnitude of the largest |a| of each component.
+    peaks: [(usize, f64); 3],
 }
 
 impl GroundMotion {
@@ -185,28 +185,25 @@ impl GroundMotion {
         Self::from_valid(dt_s, [vec![0.0; len], vec![0.0; len], vec![0.0; len]])
     }
 
-    /// Builds the record from validated parts and finds its peak once, so that
+    /// Builds the record from validated parts and finds its peaks once, so that
     /// [`GroundMotion::peak`] is free.
     fn from_valid(dt_s: f64, accel_m_s2: [Vec<f64>; 3]) -> Self {
         let len = accel_m_s2[0].len();
-        let mut peak_step = 0;
-        let mut peak_m_s2 = 0.0;
-        for step in 0..len {
-            for series in &accel_m_s2 {
-                let magnitude = series[step].abs();
+        let peaks = std::array::from_fn(|d| {
+            let mut peak = (0, 0.0);
+            for (step, a) in accel_m_s2[d].iter().enumerate() {
                 // Strictly greater: on a tie the earliest time wins.
-                if magnitude > peak_m_s2 {
-                    peak_m_s2 = magnitude;
-                    peak_step = step;
+                if a.abs() > peak.1 {
+                    peak = (step, a.abs());
                 }
             }
-        }
+            peak
+        });
         Self {
             dt_s,
             duration_s: (len - 1) as f64 * dt_s,
             accel_m_s2,
-            peak_step,
-            peak_m_s2,
+            peaks,
         }
     }
 
@@ -248,10 +245,24 @@ impl GroundMotion {
     }
 
     /// Time (s) and value (m/s^2) of the largest |a| over all three components,
-    /// the earliest on a tie. The paper evaluates vehicle responses in the window
-    /// from this time to 5 s after it. A record with no motion gives `(0, 0)`.
+    /// the earliest on a tie. A record with no motion gives `(0, 0)`.
     pub fn peak(&self) -> (f64, f64) {
-        (self.peak_step as f64 * self.dt_s, self.peak_m_s2)
+        self.peak_of(PgaComponent::Any)
+    }
+
+    /// As [`GroundMotion::peak`], over the components `component` names. The paper
+    /// evaluates vehicle responses in the window from the horizontal PGA's time to 5 s
+    /// after it.
+    pub fn peak_of(&self, component: PgaComponent) -> (f64, f64) {
+        let mut best = (0, 0.0);
+        for (d, on) in component.axes().into_iter().enumerate() {
+            let (step, value) = self.peaks[d];
+            // The earliest of equal peaks, as within a component.
+            if on && (value > best.1 || (value == best.1 && step < best.0)) {
+                best = (step, value);
+            }
+        }
+        (best.0 as f64 * self.dt_s, best.1)
     }
 }
 

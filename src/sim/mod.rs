@@ -26,6 +26,6 @@ pub use output::{
     Channel, HistoryRequest, LiftOff, Peak, RiskSummary, RunEnd, RunOutput, TimeHistory, Wheel,
 };
 pub use scenario::{
-    DriverBraking, Measures, Origin, Scenario, SolverOptions, SummaryWindow, Travel,
+    DriverBraking, Measures, Origin, PgaComponent, Scenario, SolverOptions, SummaryWindow, Travel,
 };
 pub use vehicle::{Preset, VehicleParams};

@@ -32,7 +32,7 @@ use super::linear::{
 use super::output::{
     Channel, HistoryRequest, LiftOff, Peak, RiskSummary, RunEnd, RunOutput, TimeHistory, Wheel,
 };
-use super::scenario::{Measures, Scenario, SolverOptions, SummaryWindow};
+use super::scenario::{Measures, PgaComponent, Scenario, SolverOptions, SummaryWindow};
 use super::tyre::MagicFormulaTyre;
 use super::vehicle::GRAVITY_M_S2;
 
@@ -279,13 +279,17 @@ impl<'a> Simulation<'a> {
             dt,
         );
 
-        let (pga_t, pga) = field.ground().peak();
+        let component = match scenario.window {
+            SummaryWindow::AfterGroundPga { component, .. } => component,
+            SummaryWindow::Explicit { .. } => PgaComponent::Horizontal,
+        };
+        let (pga_t, pga) = field.ground().peak_of(component);
         let ground_pga = Peak {
             value: pga * scenario.excitation_scale,
             time_s: pga_t,
         };
         let window = match scenario.window {
-            SummaryWindow::AfterGroundPga { duration_s } => (pga_t, pga_t + duration_s),
+            SummaryWindow::AfterGroundPga { duration_s, .. } => (pga_t, pga_t + duration_s),
             SummaryWindow::Explicit { start_s, end_s } => (start_s, end_s),
         };
         let (n_steps, end) = match scenario.measures {
@@ -389,8 +393,8 @@ impl<'a> Simulation<'a> {
         self.state.road_accel_wheel_z = self.wheel_vertical_accel(front, rear);
         self.diag.felt_accel = [cg[0], cg[1], cg[2]];
         self.diag.normal_load_n = self.k.static_load_n;
-        self.tally.started_on_deck = self.field.on_deck(x_cg);
-        self.observe(t, x_cg);
+        self.tally.started_on_deck = self.on_deck(x_front, x_rear);
+        self.observe(t, x_front, x_rear);
         self.record(t, x_cg);
     }
 
@@ -760,8 +764,9 @@ impl<'a> Simulation<'a> {
         self.diag.normal_load_n = normal;
 
         self.step += 1;
-        let (x_cg_now, _, _) = self.chainages(self.state.along_m, self.state.heading_rad);
-        self.observe(t_next, x_cg_now);
+        let (x_cg_now, x_front_now, x_rear_now) =
+            self.chainages(self.state.along_m, self.state.heading_rad);
+        self.observe(t_next, x_front_now, x_rear_now);
         if let Some(rec) = &self.recorder {
             if self.step.is_multiple_of(rec.decimation) || self.step == self.k.n_steps {
                 self.record(t_next, x_cg_now);
@@ -783,15 +788,25 @@ impl<'a> Simulation<'a> {
         self.state.along_m - intended
     }
 
-    /// Updates the running summary with the state at record time `t`.
-    fn observe(&mut self, t: f64, x_cg: f64) {
+    /// Whether the vehicle is on the deck: while either axle is. A vehicle has left the
+    /// bridge once its last wheels are off it, and one parked at an end node (its centre
+    /// of gravity at the end, rolling a few centimetres either way under the shaking)
+    /// stays on it.
+    fn on_deck(&self, x_front: f64, x_rear: f64) -> bool {
+        self.field.on_deck(x_front) || self.field.on_deck(x_rear)
+    }
+
+    /// Updates the running summary with the state at record time `t`, the axles at
+    /// chainages `x_front` and `x_rear`.
+    fn observe(&mut self, t: f64, x_front: f64, x_rear: f64) {
+        let on_deck = self.on_deck(x_front, x_rear);
         let lateral = self.state.across_m;
         let dev = self.longitudinal_deviation_m();
         let tally = &mut self.tally;
         tally.lateral.update(lateral, t);
         if t >= self.k.window.0 && t <= self.k.window.1 {
             tally.lateral_window.update(lateral, t);
-            if !tally.on_deck_in_window && self.field.on_deck(x_cg) {
+            if !tally.on_deck_in_window && on_deck {
                 tally.on_deck_in_window = true;
             }
         }
@@ -814,7 +829,7 @@ impl<'a> Simulation<'a> {
                 *lifted = Some(t);
             }
         }
-        if tally.started_on_deck && tally.left_deck_at_s.is_none() && !self.field.on_deck(x_cg) {
+        if tally.started_on_deck && tally.left_deck_at_s.is_none() && !on_deck {
             tally.left_deck_at_s = Some(t);
         }
     }

@@ -249,13 +249,15 @@ pub struct RiskSummary {
     pub max_heading: Peak,
     /// Peak excitation actually felt at the vehicle, deck X, Y, Z [m/s^2].
     pub peak_felt_accel_m_s2: [Peak; 3],
-    /// Peak of the ground motion (any component) [m/s^2] and its time: the window anchor.
+    /// Peak of the ground motion [m/s^2] and its time, over the components the window is
+    /// anchored on (horizontal unless the window says otherwise): the window anchor.
     pub ground_pga: Peak,
-    /// Whether the centre of gravity was on the deck when the run started.
+    /// Whether the vehicle was on the deck (either axle on it) when the run started.
     pub started_on_deck: bool,
-    /// First time the centre of gravity left the deck, if it started on it.
+    /// First time the vehicle was off the deck (both axles beyond an end), if it started
+    /// on it.
     pub left_deck_at_s: Option<f64>,
-    /// Whether the centre of gravity was on the deck at any step of the summary window
+    /// Whether the vehicle (either axle) was on the deck at any step of the summary window
     /// (false on a road, and for a vehicle that had left the bridge or not reached it):
     /// a run off the bridge in its window says nothing about the bridge's risk.
     /// Summaries stored before this field existed read as true.

@@ -49,6 +49,10 @@ pub enum SummaryWindow {
     AfterGroundPga {
         /// Length of the window [s].
         duration_s: f64,
+        /// The components the peak is taken over (default: the horizontal ones, as PGA
+        /// scaling and the operators' PGA are).
+        #[serde(default)]
+        component: PgaComponent,
     },
     /// A window in record time [s].
     Explicit {
@@ -61,7 +65,41 @@ pub enum SummaryWindow {
 
 impl Default for SummaryWindow {
     fn default() -> Self {
-        SummaryWindow::AfterGroundPga { duration_s: 5.0 }
+        SummaryWindow::AfterGroundPga {
+            duration_s: 5.0,
+            component: PgaComponent::default(),
+        }
+    }
+}
+
+/// The components of a ground motion whose largest |a| is its PGA (the window anchor).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, utoipa::ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum PgaComponent {
+    /// X and Y: a record whose vertical peak is the larger still anchors on the shaking
+    /// that moves vehicles sideways.
+    #[default]
+    Horizontal,
+    /// X, Y and Z.
+    Any,
+    /// X alone (along the deck).
+    X,
+    /// Y alone (across the deck).
+    Y,
+    /// Z alone (vertical).
+    Z,
+}
+
+impl PgaComponent {
+    /// The axes (X, Y, Z) the peak is taken over.
+    pub fn axes(self) -> [bool; 3] {
+        match self {
+            PgaComponent::Horizontal => [true, true, false],
+            PgaComponent::Any => [true; 3],
+            PgaComponent::X => [true, false, false],
+            PgaComponent::Y => [false, true, false],
+            PgaComponent::Z => [false, false, true],
+        }
     }
 }
 
@@ -190,7 +228,7 @@ impl Scenario {
             positive("scenario.duration_s", d)?;
         }
         match self.window {
-            SummaryWindow::AfterGroundPga { duration_s } => {
+            SummaryWindow::AfterGroundPga { duration_s, .. } => {
                 non_negative("scenario.window.duration_s", duration_s)?
             }
             SummaryWindow::Explicit { start_s, end_s } => {

@@ -187,6 +187,18 @@ fn rayleigh_damping_and_mass_normalised_reports() {
     let m = &read.modes[0];
     let w = std::f64::consts::TAU / m.period_s;
     assert!((m.damping_ratio - (a0 / (2.0 * w) + a1 * w / 2.0)).abs() < 1e-15);
+    // Stiffness-proportional damping strong enough to overdamp the upper modes (as an
+    // ordinary FE model's modes above ~100 Hz are): read, not refused.
+    let read = read_modal_report(
+        &report,
+        "r",
+        &shapes,
+        "s",
+        v.model.nodes.clone(),
+        ModalDamping::Rayleigh { a0, a1: 0.2 },
+    )
+    .unwrap();
+    assert!(read.modes.iter().any(|m| m.damping_ratio > 1.0));
 }
 
 #[test]
@@ -268,7 +280,9 @@ fn reports_cut_short_or_garbled_never_panic() {
     for damping in [
         ModalDamping::Ratio(f64::NAN),
         ModalDamping::Ratio(-1.0),
-        ModalDamping::Ratio(1.0),
+        // (1.0 and above read: an overdamped mode is integrated exactly; the query's
+        // uniform `damping_ratio=` still refuses them as a likely per-cent value.)
+        ModalDamping::Ratio(f64::INFINITY),
         ModalDamping::Rayleigh {
             a0: f64::INFINITY,
             a1: 0.0,

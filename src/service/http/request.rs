@@ -86,8 +86,9 @@ pub struct VehicleRun {
     /// Length of the run [s] (default: to the end of the excitation).
     #[serde(default)]
     pub duration_s: Option<f64>,
-    /// Summary window (default: ground PGA to PGA + 5 s):
-    /// `{"kind": "after_ground_pga", "duration_s": 5}` or
+    /// Summary window (default: horizontal ground PGA to PGA + 5 s):
+    /// `{"kind": "after_ground_pga", "duration_s": 5}` (`"component"`: the components the
+    /// PGA is taken over, `horizontal` by default, or `any`, `x`, `y`, `z`) or
     /// `{"kind": "explicit", "start_s": 2, "end_s": 12}`.
     #[serde(default)]
     pub window: Option<SummaryWindow>,

@@ -752,7 +752,10 @@ impl<S: Simd> Lanes<S> {
         let in_window = t.ge(self.window_start_s).and(t.le(self.window_end_s));
         self.lateral_window
             .update_where(in_window, self.across_m, t);
-        let on_deck = self.on_deck(c, x_now);
+        // `Simulation::on_deck`: while either axle is on the deck.
+        let x_front_now = x_now + sign * k.cg_to_front_m * cos_h;
+        let x_rear_now = x_now - sign * k.cg_to_rear_m * cos_h;
+        let on_deck = self.on_deck(c, x_front_now).or(self.on_deck(c, x_rear_now));
         self.on_deck_in_window = F::select(in_window.and(on_deck), one, self.on_deck_in_window);
         let run_t = self.step * dt;
         let v0 = self.intended_speed_m_s;
