@@ -164,6 +164,65 @@ fn simulate_errors_name_the_problem() {
     );
 }
 
+/// A deck response that ends before its record is refused naming both durations;
+/// `--mismatch accept` runs it to the deck data's end and says so.
+#[test]
+fn simulate_refuses_a_deck_response_shorter_than_its_record_unless_accepted() {
+    let dir = tempfile::tempdir().unwrap();
+    write_case(dir.path());
+    let p = |f: &str| dir.path().join(f).display().to_string();
+    let deck = std::fs::read_to_string(p("deck.csv")).unwrap();
+    let cut: String = deck.lines().take(602).map(|l| format!("{l}\n")).collect();
+    std::fs::write(p("deck.csv"), cut).unwrap();
+    let args = |extra: &[&str]| {
+        let mut a = vec![
+            "simulate".to_owned(),
+            "--ground".into(),
+            p("record.txt"),
+            "--ground-units".into(),
+            "gal".into(),
+            "--bridge".into(),
+            p("nodes.csv"),
+            p("deck.csv"),
+            "--vehicle".into(),
+            "car".into(),
+            "--speed".into(),
+            "10".into(),
+            "--window-start".into(),
+            "1".into(),
+            "--window-end".into(),
+            "6".into(),
+        ];
+        a.extend(extra.iter().map(|s| s.to_string()));
+        a
+    };
+    let run = |extra: &[&str]| {
+        let a = args(extra);
+        quakedrive(&a.iter().map(String::as_str).collect::<Vec<_>>())
+    };
+    let out = run(&[]);
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    let err = stderr(&out);
+    assert!(
+        err.contains("the deck response lasts 6 s")
+            && err.contains("the ground motion 8 s")
+            && err.contains("--mismatch accept"),
+        "{err}"
+    );
+    let out = run(&["--mismatch", "accept"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("mismatch accepted"),
+        "{}",
+        stderr(&out)
+    );
+    let s = json(&out);
+    assert!(
+        (s["ended_at_s"].as_f64().unwrap() - 6.0).abs() < 1e-9,
+        "{s}"
+    );
+}
+
 #[test]
 fn simulate_runs_the_papers_case_on_the_shared_bridge() {
     let base = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data");

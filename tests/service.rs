@@ -72,6 +72,34 @@ fn model_response(c: &Client, s: &Server, model: &str, body: &Value) -> Value {
     }
 }
 
+/// Uploads `write_inputs`' record (`record.txt`, gal) and returns its id.
+fn upload_record(c: &Client, s: &Server, files: &Path) -> String {
+    let record = std::fs::read(files.join("record.txt")).unwrap();
+    let r = c
+        .post(s.url("/v1/ground-motions?units=gal"))
+        .body(record)
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 201);
+    let gm: Value = r.json().unwrap();
+    gm["ground_motion"]["id"].as_str().unwrap().to_owned()
+}
+
+/// `POST /v1/bridge-responses?{query}` with `form`: the status and the JSON answer.
+fn post_bridge_response(
+    c: &Client,
+    s: &Server,
+    query: &str,
+    form: reqwest::blocking::multipart::Form,
+) -> (u16, Value) {
+    let r = c
+        .post(s.url(&format!("/v1/bridge-responses?{query}")))
+        .multipart(form)
+        .send()
+        .unwrap();
+    (r.status().as_u16(), r.json().unwrap())
+}
+
 fn submit(c: &Client, s: &Server, body: &Value) -> (u16, Value) {
     let r = c.post(s.url("/v1/simulations")).json(body).send().unwrap();
     (r.status().as_u16(), r.json().unwrap())
@@ -312,11 +340,12 @@ fn jobs_survive_a_crash_of_the_server(backend: Backend) {
     );
 }
 
-/// A record (two columns: time, gal) and a 5-node deck over 100 m (wide CSV, lateral
-/// only), written by the test.
+/// A record (two columns: time, gal; 8 s, its PGA at 2.5 s, so that the default window
+/// ends within it) and a 5-node deck over 100 m (wide CSV, lateral only), written by the
+/// test.
 fn write_inputs(dir: &Path) {
     let dt = 0.01;
-    let ground: Vec<f64> = (0..601)
+    let ground: Vec<f64> = (0..801)
         .map(|k| {
             let t = k as f64 * dt;
             120.0 * (t / 2.0).min(1.0) * (std::f64::consts::TAU * 1.3 * t).sin()
@@ -341,6 +370,93 @@ fn write_inputs(dir: &Path) {
         "node_id,x_m\n1,0\n2,25\n3,50\n4,75\n5,100\n",
     )
     .unwrap();
+}
+
+/// A deck response that ends before its record (here: cut at 3 s of the 8 s record, as
+/// one computed under another record or an analysis stopped early) is refused naming both
+/// durations; `mismatch=accept` stores it, says so in its notes and in the result, and no
+/// run or window may go beyond its end.
+fn a_deck_response_shorter_than_its_record_is_refused_unless_accepted(backend: Backend) {
+    let Some(db) = Db::new(backend) else { return };
+    let files = tempfile::tempdir().unwrap();
+    write_inputs(files.path());
+    let deck = std::fs::read_to_string(files.path().join("deck.csv")).unwrap();
+    let cut: String = deck.lines().take(302).map(|l| format!("{l}\n")).collect();
+    std::fs::write(files.path().join("deck.csv"), cut).unwrap();
+    let s = Server::start(&db, &[]);
+    let c = Client::new();
+    let gm_id = upload_record(&c, &s, files.path());
+    let form = || {
+        reqwest::blocking::multipart::Form::new()
+            .file("nodes", files.path().join("nodes.csv"))
+            .unwrap()
+            .file("file", files.path().join("deck.csv"))
+            .unwrap()
+    };
+    let (code, problem) = post_bridge_response(&c, &s, &format!("ground_motion={gm_id}"), form());
+    assert_eq!(code, 400, "{problem}");
+    let detail = problem["detail"].as_str().unwrap();
+    assert!(
+        detail.contains("deck.csv: the deck response lasts 3 s")
+            && detail.contains("the ground motion 8 s")
+            && detail.contains("5.000 s before the record")
+            && detail.contains("mismatch=accept"),
+        "{problem}"
+    );
+    let listed: Value = get_json(&c, &s, "/v1/bridge-responses");
+    let before = listed["items"].as_array().unwrap().len();
+
+    let query = format!("ground_motion={gm_id}&mismatch=accept");
+    let (code, br) = post_bridge_response(&c, &s, &query, form());
+    assert_eq!(code, 201, "{br}");
+    let br_id = br["bridge_response"]["id"].as_str().unwrap().to_owned();
+    assert_eq!(br["record"]["mismatch_accepted"], true, "{br}");
+    assert_eq!(br["record"]["ground_duration_s"], 8.0, "{br}");
+    assert_eq!(br["record"]["deck_duration_s"], 3.0, "{br}");
+    let read: Value = get_json(&c, &s, format!("/v1/bridge-responses/{br_id}"));
+    assert_eq!(read["record"], br["record"]);
+    assert!(
+        read["notes"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|n| n.as_str().unwrap().starts_with("mismatch accepted")),
+        "{read}"
+    );
+    let listed: Value = get_json(&c, &s, "/v1/bridge-responses");
+    assert_eq!(listed["items"].as_array().unwrap().len(), before + 1);
+
+    // A window beyond the deck data is refused at submission, naming both times.
+    let field = json!({"ground_motion": gm_id, "bridge_response": br_id});
+    let beyond = json!({"field": field, "vehicles": [{"vehicle": "car", "speed_m_s": 10.0,
+                        "window": {"kind": "explicit", "start_s": 1.0, "end_s": 4.0}}]});
+    let (code, problem) = submit(&c, &s, &beyond);
+    assert_eq!(code, 400, "{problem}");
+    let detail = problem["detail"].as_str().unwrap();
+    assert!(
+        detail.contains("scenario.window = 4") && detail.contains("at 3 s"),
+        "{problem}"
+    );
+    let within = json!({"field": field, "vehicles": [{"vehicle": "car", "speed_m_s": 10.0,
+                        "window": {"kind": "explicit", "start_s": 1.0, "end_s": 3.0}}]});
+    let (code, job) = submit(&c, &s, &within);
+    assert_eq!(code, 202, "{job}");
+    let id = job["id"].as_str().unwrap();
+    wait_for(&c, &s, id, "succeeded", Duration::from_secs(20));
+    let result: Value = get_json(&c, &s, format!("/v1/simulations/{id}/result"));
+    let notes = result["notes"].as_array().unwrap();
+    assert!(
+        notes.len() == 1
+            && notes[0]
+                .as_str()
+                .unwrap()
+                .starts_with(&format!("bridge response {br_id}: mismatch accepted")),
+        "{result}"
+    );
+    assert!(
+        (result["runs"][0]["summary"]["ended_at_s"].as_f64().unwrap() - 3.0).abs() < 1e-9,
+        "{result}"
+    );
 }
 
 fn uploaded_inputs_run_like_the_same_files_on_the_command_line(backend: Backend) {
@@ -372,7 +488,7 @@ fn uploaded_inputs_run_like_the_same_files_on_the_command_line(backend: Backend)
         got["measures"]
     );
     let series: Value = get_json(&c, &s, format!("/v1/ground-motions/{gm_id}/series"));
-    assert_eq!(series["y_m_s2"].as_array().unwrap().len(), 601);
+    assert_eq!(series["y_m_s2"].as_array().unwrap().len(), 801);
     // The embedded default's record first (stored on first start), then the upload.
     let list: Value = get_json(&c, &s, "/v1/ground-motions?limit=10");
     let items = list["items"].as_array().unwrap();
@@ -429,6 +545,7 @@ fn uploaded_inputs_run_like_the_same_files_on_the_command_line(backend: Backend)
                 files.path().join("deck.csv"),
             ],
             options: DeckFileOptions::default(),
+            mismatch: Default::default(),
         }),
     )
     .unwrap();
@@ -1587,30 +1704,16 @@ fn bridges_hold_node_tables_that_deck_responses_reuse(backend: Backend) {
         "{problem}"
     );
 
-    let record = std::fs::read(files.path().join("record.txt")).unwrap();
-    let gm: Value = c
-        .post(s.url("/v1/ground-motions?units=gal"))
-        .body(record)
-        .send()
-        .unwrap()
-        .json()
-        .unwrap();
-    let gm_id = gm["ground_motion"]["id"].as_str().unwrap();
+    let gm_id = upload_record(&c, &s, files.path());
     // The deck response names the bridge instead of carrying a node table.
     let form = || {
         reqwest::blocking::multipart::Form::new()
             .file("file", files.path().join("deck.csv"))
             .unwrap()
     };
-    let r = c
-        .post(s.url(&format!(
-            "/v1/bridge-responses?ground_motion={gm_id}&bridge={bridge_id}"
-        )))
-        .multipart(form())
-        .send()
-        .unwrap();
-    assert_eq!(r.status().as_u16(), 201, "{}", r.text().unwrap());
-    let br: Value = r.json().unwrap();
+    let query = format!("ground_motion={gm_id}&bridge={bridge_id}");
+    let (code, br) = post_bridge_response(&c, &s, &query, form());
+    assert_eq!(code, 201, "{br}");
     assert_eq!(br["bridge_response"]["bridge_id"], bridge_id.as_str());
     assert_eq!(br["bridge_response"]["nodes"], 5);
     // Both a bridge and a nodes part: which one is meant is unclear.
@@ -1935,17 +2038,7 @@ fn bridge_models_give_deck_responses_without_an_fe_program(backend: Backend) {
     write_inputs(files.path());
     let s = Server::start(&db, &[]);
     let c = client();
-    let record = std::fs::read(files.path().join("record.txt")).unwrap();
-    let r = c
-        .post(s.url("/v1/ground-motions?units=gal"))
-        .body(record)
-        .send()
-        .unwrap();
-    assert_eq!(r.status().as_u16(), 201);
-    let gm = r.json::<Value>().unwrap()["ground_motion"]["id"]
-        .as_str()
-        .unwrap()
-        .to_owned();
+    let gm = upload_record(&c, &s, files.path());
     // Two lateral modes of a 100 m deck; they hold half the mass: a warning.
     let shape = |k: f64| -> Vec<f64> {
         (0..5)
@@ -2837,6 +2930,7 @@ on_both_backends!(
     a_full_queue_answers_503_with_retry_after,
     jobs_survive_a_crash_of_the_server,
     uploaded_inputs_run_like_the_same_files_on_the_command_line,
+    a_deck_response_shorter_than_its_record_is_refused_unless_accepted,
     bad_uploads_name_the_problem,
     api_keys_separate_tenants,
     the_event_stream_follows_a_job_to_its_end_and_metrics_count_it,
@@ -2856,3 +2950,190 @@ on_both_backends!(
     a_deck_response_job_survives_a_crash,
     a_deck_response_job_can_be_cancelled_queued_or_running,
 );
+
+/// Slow clients cannot hold the server: a connection that trickles its request headers
+/// is closed once the header timeout is over, while other clients are served at once;
+/// at most `--max-connections` are open, the others waiting to be accepted (not
+/// failing, and not taking the file descriptors the server needs); and a body announced
+/// over the limit is refused before it is sent.
+#[test]
+fn slow_and_huge_clients_are_cut_off_and_connections_are_bounded() {
+    use std::io::{Read, Write};
+    let Some(db) = Db::new(Backend::Sqlite) else {
+        return;
+    };
+    let s = Server::start(&db, &["--header-timeout-s", "2", "--max-connections", "12"]);
+    let address = s.base.trim_start_matches("http://").to_owned();
+    let trickle = |n: usize| -> Vec<std::net::TcpStream> {
+        (0..n)
+            .map(|_| {
+                let mut c = std::net::TcpStream::connect(&address).unwrap();
+                c.write_all(b"GET /healthz HTTP/1.1\r\nHost: x\r\n")
+                    .unwrap();
+                c
+            })
+            .collect()
+    };
+    let healthz_within = |limit: Duration| {
+        let start = Instant::now();
+        let r = reqwest::blocking::Client::builder()
+            .timeout(Duration::from_secs(20))
+            .build()
+            .unwrap()
+            .get(s.url("/healthz"))
+            .send()
+            .unwrap();
+        assert_eq!(r.status().as_u16(), 200);
+        let took = start.elapsed();
+        assert!(took < limit, "/healthz took {took:?}");
+        took
+    };
+    // Eight slow clients, below the connection limit: others are served at once.
+    let mut slow = trickle(8);
+    let start = Instant::now();
+    while start.elapsed() < Duration::from_millis(1500) {
+        for c in &mut slow {
+            let _ = c.write_all(b"X");
+        }
+        healthz_within(Duration::from_secs(1));
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    // Past the header timeout the server has closed them: a read sees the end (or the
+    // 408 hyper writes first, then the end).
+    std::thread::sleep(Duration::from_millis(1500));
+    for c in &mut slow {
+        c.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
+        let mut rest = Vec::new();
+        let read = c.read_to_end(&mut rest);
+        assert!(
+            read.is_ok()
+                || read
+                    .as_ref()
+                    .is_err_and(|e| e.kind() == std::io::ErrorKind::ConnectionReset),
+            "a slow connection was not closed: {read:?}"
+        );
+    }
+    drop(slow);
+    // Twelve slow clients take every connection: the next client waits to be accepted
+    // until the header timeout frees them, and is then served.
+    let held = trickle(12);
+    std::thread::sleep(Duration::from_millis(300));
+    let took = healthz_within(Duration::from_secs(6));
+    assert!(
+        took > Duration::from_millis(500),
+        "served while every connection was held: {took:?}"
+    );
+    drop(held);
+    healthz_within(Duration::from_secs(1));
+
+    // A body announced far over the upload limit is refused at once, not after it was
+    // sent (or after the request timeout, for a client that never sends it).
+    let mut c = std::net::TcpStream::connect(&address).unwrap();
+    c.write_all(
+        b"POST /v1/ground-motions?units=gal HTTP/1.1\r\nHost: x\r\nContent-Type: text/plain\r\nContent-Length: 107374182400\r\n\r\n",
+    )
+    .unwrap();
+    c.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
+    let start = Instant::now();
+    let mut head = vec![0; 4096];
+    let n = c.read(&mut head).unwrap();
+    let head = String::from_utf8_lossy(&head[..n]).to_ascii_lowercase();
+    assert!(
+        head.starts_with("http/1.1 413") && head.contains("application/problem+json"),
+        "{head}"
+    );
+    assert!(
+        start.elapsed() < Duration::from_secs(2),
+        "{:?}",
+        start.elapsed()
+    );
+}
+
+/// Uploads sent at a byte a second cannot hold the upload slots: after the first 5 s
+/// an upload's body must arrive at `--min-upload-rate-kib-s` on average, or it ends in
+/// a 408 problem document that names the rate, and the slot is free again.
+#[test]
+fn stalled_uploads_give_their_slots_back() {
+    use std::io::{Read, Write};
+    let Some(db) = Db::new(Backend::Sqlite) else {
+        return;
+    };
+    let s = Server::start(
+        &db,
+        &["--max-uploads", "2", "--min-upload-rate-kib-s", "16"],
+    );
+    let address = s.base.trim_start_matches("http://").to_owned();
+    let record: String = (0..400)
+        .map(|k| format!("{:.2} {:.3}\n", k as f64 * 0.01, (k as f64 * 0.1).sin()))
+        .collect();
+    let upload = || {
+        reqwest::blocking::Client::new()
+            .post(s.url("/v1/ground-motions?units=gal"))
+            .body(record.clone())
+            .send()
+            .unwrap()
+    };
+    let start = Instant::now();
+    let mut stalled: Vec<std::net::TcpStream> = (0..2)
+        .map(|_| {
+            let mut c = std::net::TcpStream::connect(&address).unwrap();
+            c.write_all(
+                b"POST /v1/ground-motions?units=gal HTTP/1.1\r\nHost: x\r\nContent-Type: text/plain\r\nContent-Length: 100000\r\n\r\n0.00 1",
+            )
+            .unwrap();
+            c
+        })
+        .collect();
+    std::thread::sleep(Duration::from_millis(500));
+    // Both slots are held while the stalled bodies trickle in.
+    assert_eq!(upload().status().as_u16(), 503);
+    for c in &mut stalled {
+        c.set_read_timeout(Some(Duration::from_millis(100)))
+            .unwrap();
+    }
+    // Trickle until the server answers, then read the answer to its end (no more
+    // writes then: a write to a closed connection could reset it and lose the answer).
+    let mut answers = vec![String::new(); stalled.len()];
+    let mut ended = vec![false; stalled.len()];
+    while ended.iter().any(|e| !e) {
+        assert!(start.elapsed() < Duration::from_secs(10), "{answers:?}");
+        for ((c, answer), ended) in stalled.iter_mut().zip(&mut answers).zip(&mut ended) {
+            if *ended {
+                continue;
+            }
+            if answer.is_empty() {
+                let _ = c.write_all(b"0");
+            }
+            let mut buf = [0; 4096];
+            match c.read(&mut buf) {
+                Ok(0) => *ended = true,
+                Ok(n) => {
+                    answer.push_str(&String::from_utf8_lossy(&buf[..n]));
+                    // The problem document is whole.
+                    *ended = answer.trim_end().ends_with('}');
+                }
+                Err(e)
+                    if e.kind() == std::io::ErrorKind::WouldBlock
+                        || e.kind() == std::io::ErrorKind::TimedOut => {}
+                Err(_) => *ended = true,
+            }
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    // Cut off after the 5 s grace, with the reason.
+    assert!(
+        start.elapsed() >= Duration::from_secs(5),
+        "{:?}",
+        start.elapsed()
+    );
+    for answer in &answers {
+        assert!(
+            answer.starts_with("HTTP/1.1 408")
+                && answer.contains("application/problem+json")
+                && answer.contains("the upload arrived too slowly"),
+            "{answer}"
+        );
+    }
+    drop(stalled);
+    assert_eq!(upload().status().as_u16(), 201);
+}

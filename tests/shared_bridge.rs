@@ -5,7 +5,7 @@
 
 use std::path::{Path, PathBuf};
 
-use quakedrive::input::assemble::excitation_field;
+use quakedrive::input::assemble::{excitation_field, RecordMismatch};
 use quakedrive::input::axes::AxisMap;
 use quakedrive::input::bridge::{
     read_node_table, read_opensees, OpenSeesFile, OpenSeesOptions, RecorderLayout,
@@ -76,7 +76,13 @@ fn field(dir: &Path) -> ExcitationField {
         (pga - 3.1276).abs() < 1e-3 && (pga_t - 2.02).abs() < 1e-9,
         "{pga} at {pga_t}"
     );
-    let (field, _) = excitation_field(ground, Some(&recording), "nodes.csv").unwrap();
+    let (field, _) = excitation_field(
+        ground,
+        Some(&recording),
+        RecordMismatch::Refuse,
+        "nodes.csv",
+    )
+    .unwrap();
     field
 }
 

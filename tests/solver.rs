@@ -745,7 +745,8 @@ fn a_run_asked_only_for_its_window_ends_with_it_and_loses_nothing_of_it() {
             assert!((w.ended_at_s - field.duration_s()).abs() < dt);
         }
     }
-    // A window over before the run starts: nothing to step. One beyond its end: the whole run.
+    // A window over before the run starts: nothing to step. One to the data's end: the
+    // whole run; one beyond it is refused.
     let mut early = Scenario::new(
         VehicleParams::preset(Preset::Car),
         Origin::ChainageM(0.0),
@@ -762,6 +763,11 @@ fn a_run_asked_only_for_its_window_ends_with_it_and_loses_nothing_of_it() {
     early.window = SummaryWindow::Explicit {
         start_s: 0.0,
         end_s: 1e300,
+    };
+    assert!(simulate(&field, &early, &options, None).is_err());
+    early.window = SummaryWindow::Explicit {
+        start_s: 0.0,
+        end_s: field.duration_s(),
     };
     let s = simulate(&field, &early, &options, None).unwrap().summary;
     assert_eq!(s.end, RunEnd::EndOfRun);
@@ -835,4 +841,61 @@ fn the_window_anchors_on_the_horizontal_pga_unless_asked_otherwise() {
         assert!((s.window_end_s - at - 5.0).abs() < 1e-9);
         assert!((s.ground_pga.value - peak).abs() < 1e-9, "{component:?}");
     }
+}
+
+/// A deck response shorter than the ground motion (computed under another record, or
+/// cut short): no run may feel zero where the deck data ended. A run ends at the end of
+/// the deck data by default; a duration or a window beyond it is refused, naming both
+/// times.
+#[test]
+fn runs_end_with_the_deck_data_and_nothing_asks_beyond_it() {
+    let deck = rigid_deck(10.0, |t| [0.0, 0.5 * (3.0 * t).sin(), 0.0], |_| 0.0)
+        .deck()
+        .unwrap()
+        .clone();
+    let n = (20.0 / DT).round() as usize + 1;
+    let ground = GroundMotion::new(
+        DT,
+        vec![0.0; n],
+        (0..n).map(|k| 0.5 * (3.0 * k as f64 * DT).sin()).collect(),
+        vec![0.0; n],
+    )
+    .unwrap();
+    let field = ExcitationField::new(ground, Some(deck));
+    assert_eq!(field.duration_s(), 10.0);
+    let mut scenario = car_at(15.0);
+    scenario.window = SummaryWindow::Explicit {
+        start_s: 1.0,
+        end_s: 6.0,
+    };
+    let s = run(&field, &scenario).summary;
+    assert!((s.ended_at_s - 10.0).abs() < 1e-9, "{}", s.ended_at_s);
+
+    scenario.duration_s = Some(15.0);
+    let e = simulate(&field, &scenario, &SolverOptions::default(), None)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.starts_with("scenario.duration_s = 15") && e.contains("at 10 s") && e.contains("at 15 s"),
+        "{e}"
+    );
+    scenario.duration_s = None;
+    scenario.window = SummaryWindow::Explicit {
+        start_s: 8.0,
+        end_s: 12.0,
+    };
+    let e = simulate(&field, &scenario, &SolverOptions::default(), None)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.starts_with("scenario.window = 12") && e.contains("at 10 s"),
+        "{e}"
+    );
+    // Up to the data's end is fine.
+    scenario.window = SummaryWindow::Explicit {
+        start_s: 5.0,
+        end_s: 10.0,
+    };
+    scenario.duration_s = Some(10.0);
+    assert!(simulate(&field, &scenario, &SolverOptions::default(), None).is_ok());
 }

@@ -2,7 +2,7 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::input::assemble::excitation_field;
+use crate::input::assemble::{excitation_field, RecordMismatch};
 use crate::input::axes::{AxisMap, MappingReport};
 use crate::input::bridge::files::{read_deck_files, DeckFileOptions, DeckFilesError, NamedText};
 use crate::input::bridge::DeckRecording;
@@ -77,6 +77,8 @@ pub struct BridgeArgs {
     pub files: Vec<PathBuf>,
     /// Format, recorder commands, reference and units of the response files.
     pub options: DeckFileOptions,
+    /// What to do when the deck response ends before the record.
+    pub mismatch: RecordMismatch,
 }
 
 /// Reads the node table and the deck response files, or a JSON deck response alone.
@@ -251,8 +253,10 @@ pub fn load_field(ground: &GroundArgs, bridge: Option<&BridgeArgs>) -> Result<Lo
     let bridge_name = bridge
         .map(|b| b.files[0].display().to_string())
         .unwrap_or_default();
+    let mismatch = bridge.map(|b| b.mismatch).unwrap_or_default();
     let (field, assembly_notes) =
-        excitation_field(motion, recording.as_ref(), &bridge_name).map_err(|e| e.to_string())?;
+        excitation_field(motion, recording.as_ref(), mismatch, &bridge_name)
+            .map_err(|e| e.to_string())?;
     notes.extend(assembly_notes);
     Ok(Loaded {
         field,

@@ -11,6 +11,7 @@ use std::process::ExitCode;
 use clap::{Args, Parser, Subcommand};
 
 use crate::example::example_field;
+use crate::input::assemble::RecordMismatch;
 use crate::input::axes::{AxisMap, Selector};
 use crate::input::bridge::files::{DeckFileOptions, DeckFormat};
 use crate::input::{AccelUnits, MotionFormat, ReadOptions};
@@ -74,9 +75,21 @@ struct ServeArgs {
     /// Requests handled at once; beyond, 503 with Retry-After.
     #[arg(long, env = "QUAKEDRIVE_MAX_REQUESTS", default_value_t = 512)]
     max_requests: usize,
+    /// Seconds a client has to send a request's headers (from connecting, or from the
+    /// previous response on a kept-alive connection); then the connection is closed.
+    #[arg(long, env = "QUAKEDRIVE_HEADER_TIMEOUT_S", default_value_t = 30)]
+    header_timeout_s: u64,
+    /// Connections open at once; beyond, new ones wait to be accepted (default: the
+    /// open-file limit less 64, at most 4096).
+    #[arg(long, env = "QUAKEDRIVE_MAX_CONNECTIONS")]
+    max_connections: Option<usize>,
     /// Uploads parsed at once; beyond, 503 with Retry-After.
     #[arg(long, env = "QUAKEDRIVE_MAX_UPLOADS", default_value_t = 4)]
     max_uploads: usize,
+    /// Slowest average rate [KiB/s] an upload's body may arrive at after its first 5 s
+    /// (408 beyond, so that stalled senders do not hold the upload slots); 0: any.
+    #[arg(long, env = "QUAKEDRIVE_MIN_UPLOAD_RATE_KIB_S", default_value_t = 16)]
+    min_upload_rate_kib_s: u64,
     /// On SIGTERM or Ctrl-C, seconds running jobs may take to finish before they are
     /// interrupted and queued again for the next start.
     #[arg(long, env = "QUAKEDRIVE_SHUTDOWN_GRACE_S", default_value_t = 30)]
@@ -212,6 +225,10 @@ enum Command {
         /// Units of the deck accelerations (default m/s^2).
         #[arg(long, value_parser = parse_units)]
         bridge_units: Option<AccelUnits>,
+        /// A deck response that ends before the record (computed under another record,
+        /// or cut short) is refused; `accept` uses it as it is (runs end where it ends).
+        #[arg(long, value_enum, default_value_t = RecordMismatch::Refuse)]
+        mismatch: RecordMismatch,
         #[command(flatten)]
         run: RunArgs,
     },
@@ -336,7 +353,7 @@ enum Command {
         /// Output time step [s] (default: the record's).
         #[arg(long)]
         dt: Option<f64>,
-        /// Length [s] (default: the record's; beyond it the bridge vibrates freely).
+        /// Length [s] (default: the record's, and up to 5 s after its horizontal PGA where it ends sooner, so that the default window is whole; beyond the record the bridge vibrates freely).
         #[arg(long)]
         duration: Option<f64>,
         /// `exact` (for a record linear between samples) or `newmark-average` (as
@@ -557,7 +574,7 @@ struct RunArgs {
     /// Record time [s] at which the vehicle is at its origin.
     #[arg(long, default_value_t = 0.0)]
     start_time: f64,
-    /// Length of the run [s] (default: to the end of the records).
+    /// Length of the run [s] (default: to the end of the records; on a bridge, of the deck response, beyond which a run may not go).
     #[arg(long)]
     duration: Option<f64>,
     /// Length [s] of the summary window after the ground motion's PGA.
@@ -844,7 +861,10 @@ fn run(cli: Cli) -> Result<(), String> {
                 cors_origins,
                 request_timeout_s,
                 max_requests,
+                header_timeout_s,
+                max_connections,
                 max_uploads,
+                min_upload_rate_kib_s,
                 shutdown_grace_s,
                 log_json,
                 scale_out,
@@ -874,7 +894,14 @@ fn run(cli: Cli) -> Result<(), String> {
                 cors_origins,
                 request_timeout_s,
                 max_requests,
+                connections: crate::service::http::serve::ConnectionLimits {
+                    header_timeout: std::time::Duration::from_secs(header_timeout_s.max(1)),
+                    max_connections: max_connections.unwrap_or_else(
+                        crate::service::http::serve::ConnectionLimits::default_max_connections,
+                    ),
+                },
                 max_uploads,
+                min_upload_bytes_per_s: min_upload_rate_kib_s.saturating_mul(1024),
                 shutdown_grace_s,
                 role: scale_out.role,
                 lease_s: scale_out.lease_s,
@@ -974,7 +1001,9 @@ fn run(cli: Cli) -> Result<(), String> {
             let motion = load::load_ground(&ground)?;
             let options = crate::modal::ModalOptions {
                 dt_s: dt,
-                duration_s: duration,
+                duration_s: Some(duration.unwrap_or_else(|| {
+                    crate::sim::SummaryWindow::default_deck_duration_s(&motion)
+                })),
                 modes: use_modes,
                 integrator,
             };
@@ -998,6 +1027,7 @@ fn run(cli: Cli) -> Result<(), String> {
             recorders,
             relative,
             bridge_units,
+            mismatch,
             run,
         } => {
             let ground = GroundArgs::from(ground);
@@ -1009,6 +1039,7 @@ fn run(cli: Cli) -> Result<(), String> {
                     relative,
                     units: bridge_units,
                 },
+                mismatch,
             });
             let loaded = load_field(&ground, bridge.as_ref())?;
             for note in &loaded.notes {

@@ -16,6 +16,7 @@ use serde_json::json;
 
 use super::load::{load_field, read_file, BridgeArgs, GroundArgs};
 use crate::example::example_field;
+use crate::input::assemble::RecordMismatch;
 use crate::input::bridge::files::{DeckFileOptions, DeckFormat};
 use crate::input::{AccelUnits, MotionFormat};
 use crate::sim::{ExcitationField, RiskSummary, SolverOptions};
@@ -87,6 +88,8 @@ struct FieldFiles {
     recorders: Vec<String>,
     #[serde(default)]
     relative: bool,
+    #[serde(default)]
+    mismatch: RecordMismatch,
 }
 
 fn units(text: &Option<String>, what: &str) -> Result<Option<AccelUnits>, String> {
@@ -140,6 +143,7 @@ fn load(field: &FieldFile, base: &Path, at: &str) -> Result<ExcitationField, Str
             relative: files.relative,
             units: None,
         },
+        mismatch: files.mismatch,
     });
     let mut bridge = bridge;
     if let Some(b) = bridge.as_mut() {

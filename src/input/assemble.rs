@@ -107,6 +107,11 @@ pub struct AbsoluteDeck {
 }
 
 impl AbsoluteDeck {
+    /// Time of the last step, `(steps - 1) * dt`, s.
+    pub fn duration_s(&self) -> f64 {
+        self.steps.saturating_sub(1) as f64 * self.dt_s
+    }
+
     /// The solver's deck response; the error names `file`.
     pub fn deck_response(&self, file: &str) -> Result<DeckResponse, InputError> {
         let to_input = |e: crate::sim::SimError| InputError::in_file(file, e.to_string());
@@ -120,13 +125,111 @@ impl AbsoluteDeck {
     }
 }
 
-/// [`absolute_deck`] as the solver's deck response.
+/// What to do with a deck response that ends before the ground motion it is paired with.
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    Default,
+    PartialEq,
+    Eq,
+    serde::Serialize,
+    serde::Deserialize,
+    clap::ValueEnum,
+    utoipa::ToSchema,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum RecordMismatch {
+    /// Refuse it: it was computed under another record, or its analysis was cut short.
+    #[default]
+    Refuse,
+    /// Use it as it is: runs end where its data ends, and the notes say so.
+    Accept,
+}
+
+/// How a deck response fits the ground motion it is paired with: what a stored deck
+/// response records of the record it was computed under.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, utoipa::ToSchema)]
+pub struct RecordFit {
+    /// The ground motion's last sample [s].
+    pub ground_duration_s: f64,
+    /// The ground motion's time step [s].
+    pub ground_dt_s: f64,
+    /// The deck response's last step [s].
+    pub deck_duration_s: f64,
+    /// The deck response's time step [s].
+    pub deck_dt_s: f64,
+    /// The deck response ends before the record and the client accepted it.
+    pub mismatch_accepted: bool,
+}
+
+/// Checks that `deck` can be the bridge's answer to `ground`: an analysis of the whole
+/// record lasts at least as long as the record, to a step of either (an FE program
+/// that records from its first step, or that stops one step early). A deck response
+/// that ends sooner was computed under another record or cut short; the runs on it
+/// would end where it ends and miss the rest of the shaking, so it is refused unless
+/// `mismatch` accepts it. One that goes on after the record holds the bridge's free
+/// vibration, which is noted. The time steps may differ (an FE program takes its own).
+pub fn record_fit(
+    deck: &AbsoluteDeck,
+    ground: &GroundMotion,
+    mismatch: RecordMismatch,
+    file: &str,
+) -> Result<(RecordFit, Option<String>), InputError> {
+    let (deck_s, ground_s) = (deck.duration_s(), ground.duration_s());
+    let tolerance_s = 2.0 * deck.dt_s.max(ground.dt_s()) + 1e-9 * ground_s;
+    let mut fit = RecordFit {
+        ground_duration_s: ground_s,
+        ground_dt_s: ground.dt_s(),
+        deck_duration_s: deck_s,
+        deck_dt_s: deck.dt_s,
+        mismatch_accepted: false,
+    };
+    let short_s = ground_s - deck_s;
+    let note = if short_s > tolerance_s {
+        let misfit = format!(
+            "the deck response lasts {deck_s} s (steps of {} s) and the ground motion {ground_s} s (steps of {} s): it ends {short_s:.3} s before the record",
+            deck.dt_s,
+            ground.dt_s()
+        );
+        match mismatch {
+            RecordMismatch::Refuse => {
+                return Err(InputError::in_file(
+                    file,
+                    format!(
+                        "{misfit}, as a response computed under another record or an analysis cut short does; give the record it was computed under, or accept it as it is with mismatch=accept (on the command line --mismatch accept; runs then end at {deck_s} s)"
+                    ),
+                ))
+            }
+            RecordMismatch::Accept => {
+                fit.mismatch_accepted = true;
+                Some(format!(
+                    "mismatch accepted: {misfit}; runs end at {deck_s} s and feel nothing of the record after it"
+                ))
+            }
+        }
+    } else if -short_s > tolerance_s {
+        Some(format!(
+            "the deck response goes on {:.3} s after the record ends ({ground_s} s): the bridge's free vibration, the ground at rest",
+            -short_s
+        ))
+    } else {
+        None
+    };
+    Ok((fit, note))
+}
+
+/// [`absolute_deck`] as the solver's deck response, checked against `ground` by
+/// [`record_fit`] (its note, if any, last).
 pub fn deck_response(
     recording: &DeckRecording,
     ground: &GroundMotion,
+    mismatch: RecordMismatch,
     file: &str,
 ) -> Result<(DeckResponse, Vec<String>), InputError> {
-    let (deck, notes) = absolute_deck(recording, ground, file)?;
+    let (deck, mut notes) = absolute_deck(recording, ground, file)?;
+    let (_, note) = record_fit(&deck, ground, mismatch, file)?;
+    notes.extend(note);
     Ok((deck.deck_response(file)?, notes))
 }
 
@@ -134,12 +237,13 @@ pub fn deck_response(
 pub fn excitation_field(
     ground: GroundMotion,
     recording: Option<&DeckRecording>,
+    mismatch: RecordMismatch,
     file: &str,
 ) -> Result<(ExcitationField, Vec<String>), InputError> {
     match recording {
         None => Ok((ExcitationField::new(ground, None), Vec::new())),
         Some(r) => {
-            let (deck, notes) = deck_response(r, &ground, file)?;
+            let (deck, notes) = deck_response(r, &ground, mismatch, file)?;
             Ok((ExcitationField::new(ground, Some(deck)), notes))
         }
     }
@@ -190,6 +294,7 @@ mod tests {
         let (abs, _) = deck_response(
             &recording(AccelReference::Absolute, 0.0, vec![]),
             &ground(),
+            RecordMismatch::Refuse,
             "f",
         )
         .unwrap();
@@ -197,6 +302,7 @@ mod tests {
         let (rel, notes) = deck_response(
             &recording(AccelReference::Relative, 0.0, vec![]),
             &ground(),
+            RecordMismatch::Refuse,
             "f",
         )
         .unwrap();
@@ -209,6 +315,7 @@ mod tests {
         let (deck, notes) = deck_response(
             &recording(AccelReference::Absolute, 0.5, vec![2]),
             &ground(),
+            RecordMismatch::Refuse,
             "f",
         )
         .unwrap();
@@ -219,9 +326,93 @@ mod tests {
         let err = deck_response(
             &recording(AccelReference::Absolute, 0.3, vec![]),
             &ground(),
+            RecordMismatch::Refuse,
             "f",
         )
         .unwrap_err();
         assert!(err.to_string().contains("starts at 0.3 s"), "{err}");
+    }
+
+    /// A ground motion of `seconds` at 0.01 s, at rest.
+    fn record_of(seconds: f64) -> GroundMotion {
+        let n = (seconds / 0.01).round() as usize + 1;
+        GroundMotion::new(0.01, vec![0.0; n], vec![0.0; n], vec![0.0; n]).unwrap()
+    }
+
+    fn deck_of(seconds: f64, dt_s: f64) -> AbsoluteDeck {
+        let steps = (seconds / dt_s).round() as usize + 1;
+        AbsoluteDeck {
+            chainage_m: vec![0.0, 10.0],
+            dt_s,
+            steps,
+            accel: [
+                vec![0.0; 2 * steps],
+                vec![0.0; 2 * steps],
+                vec![0.0; 2 * steps],
+            ],
+            torsion: None,
+        }
+    }
+
+    #[test]
+    fn a_deck_response_shorter_than_its_record_is_refused_unless_accepted() {
+        // The README tour's case: the NGA El Centro file (53.7 s) against OpenSees output
+        // computed under a 36.2 s El Centro file.
+        let (deck, record) = (deck_of(36.2, 0.02), record_of(53.7));
+        let err = record_fit(&deck, &record, RecordMismatch::Refuse, "deck_accel_X.out")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.starts_with("deck_accel_X.out: the deck response lasts 36.2")
+                && err.contains("the ground motion 53.7")
+                && err.contains("17.500 s before the record")
+                && err.contains("mismatch=accept"),
+            "{err}"
+        );
+        let (fit, note) = record_fit(&deck, &record, RecordMismatch::Accept, "f").unwrap();
+        assert!(fit.mismatch_accepted);
+        assert!(
+            (fit.deck_duration_s - 36.2).abs() < 1e-9
+                && (fit.ground_duration_s - 53.7).abs() < 1e-9
+        );
+        assert!((fit.deck_dt_s, fit.ground_dt_s) == (0.02, 0.01));
+        let note = note.unwrap();
+        assert!(
+            note.starts_with("mismatch accepted: ") && note.contains("end at 36.2"),
+            "{note}"
+        );
+    }
+
+    #[test]
+    fn a_deck_response_as_long_as_its_record_to_a_step_fits_and_a_longer_one_is_noted() {
+        let record = record_of(40.0);
+        // An FE program that stops a step early, or records from its first step.
+        for (seconds, dt_s) in [
+            (40.0, 0.01),
+            (39.99, 0.01),
+            (39.98, 0.01),
+            (40.01, 0.005),
+            (39.96, 0.02),
+        ] {
+            let (fit, note) = record_fit(
+                &deck_of(seconds, dt_s),
+                &record,
+                RecordMismatch::Refuse,
+                "f",
+            )
+            .unwrap();
+            assert!(
+                !fit.mismatch_accepted && note.is_none(),
+                "{seconds} s: {note:?}"
+            );
+        }
+        assert!(record_fit(&deck_of(39.9, 0.01), &record, RecordMismatch::Refuse, "f").is_err());
+        // Free vibration after the record.
+        let (fit, note) =
+            record_fit(&deck_of(50.0, 0.01), &record, RecordMismatch::Refuse, "f").unwrap();
+        assert!(!fit.mismatch_accepted);
+        assert!(note
+            .unwrap()
+            .contains("goes on 10.000 s after the record ends (40 s)"));
     }
 }

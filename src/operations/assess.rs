@@ -135,15 +135,32 @@ pub fn assess(
         ground.component(1),
         ground.component(2),
     ];
+    // The bridge's response for as long as any vehicle's window lasts: past the record
+    // the ground is at rest and the bridge vibrates freely (a record that ends within 5 s
+    // of its peak still gets whole windows).
+    let duration_s = case
+        .traffic
+        .iter()
+        .map(|r| r.scenario.window_end_s(ground))
+        .filter(|t| t.is_finite())
+        .fold(ground.duration_s(), f64::max);
     let recording = crate::modal::deck_response(
         case.model,
         ground.dt_s(),
         components,
-        &ModalOptions::default(),
+        &ModalOptions {
+            duration_s: Some(duration_s),
+            ..ModalOptions::default()
+        },
     )
     .map_err(|e| format!("deck response: {e}"))?;
-    let (deck, notes) = crate::input::assemble::deck_response(&recording, ground, "modal model")
-        .map_err(|e| format!("deck response: {e}"))?;
+    let (deck, notes) = crate::input::assemble::deck_response(
+        &recording,
+        ground,
+        crate::input::assemble::RecordMismatch::Refuse,
+        "modal model",
+    )
+    .map_err(|e| format!("deck response: {e}"))?;
     let (start_m, end_m) = (deck.start_m(), deck.end_m());
     let field = ExcitationField::new(ground.clone(), Some(deck));
     let deck_response_s = started.elapsed().as_secs_f64();

@@ -77,6 +77,10 @@ pub struct Settings {
     pub request_timeout_s: u64,
     /// Requests handled at once before answering 503.
     pub max_requests: usize,
+    /// Header timeout and open connections.
+    pub connections: http::serve::ConnectionLimits,
+    /// Slowest average rate of an upload's body after the first 5 s [bytes/s] (0: any).
+    pub min_upload_bytes_per_s: u64,
     /// Uploads parsed at once before answering 503.
     pub max_uploads: usize,
     /// On SIGTERM or Ctrl-C, how long running jobs may take to finish before they are
@@ -253,17 +257,15 @@ pub async fn run(settings: Settings) -> Result<(), String> {
         request_timeout: std::time::Duration::from_secs(settings.request_timeout_s.max(1)),
         max_requests: settings.max_requests,
         max_uploads: settings.max_uploads,
+        min_upload_bytes_per_s: settings.min_upload_bytes_per_s,
         shard_runs: settings.shard_runs,
         role: settings.role,
     });
     let mut server_draining = draining.clone();
-    let server = tokio::spawn(async move {
-        axum::serve(listener, app)
-            .with_graceful_shutdown(async move {
-                let _ = server_draining.wait_for(|d| *d).await;
-            })
-            .await
-    });
+    let connections = settings.connections;
+    let server = tokio::spawn(http::serve::serve(listener, app, connections, async move {
+        let _ = server_draining.wait_for(|d| *d).await;
+    }));
     shutdown.await;
     let grace = std::time::Duration::from_secs(settings.shutdown_grace_s);
     tracing::info!(

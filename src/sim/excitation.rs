@@ -799,12 +799,15 @@ impl ExcitationField {
         out
     }
 
-    /// End of the longer of the two records, s (after it everything is zero).
+    /// End of the data a run may use, s: the deck response's end on a bridge, the
+    /// ground motion's on a road. Past the deck data a vehicle on the deck would feel
+    /// exactly nothing, which is not what a bridge does, so a run ends there; a ground
+    /// motion shorter than the deck data is at rest after its end (the deck response
+    /// then holds the bridge's free vibration).
     pub fn duration_s(&self) -> f64 {
-        let ground_s = self.ground.duration_s();
         self.deck
             .as_ref()
-            .map_or(ground_s, |deck| ground_s.max(deck.duration_s()))
+            .map_or(self.ground.duration_s(), DeckResponse::duration_s)
     }
 }
 
@@ -1056,7 +1059,8 @@ mod tests {
         let chainage_m: Vec<f64> = (0..=20).map(|i| 100.0 + 5.0 * i as f64).collect();
         let deck = deck_from_field(&chainage_m, 0.02, 501, |x, t| [x * 1e-3, -t, 0.25]);
         let field = ExcitationField::new(ground.clone(), Some(deck.clone()));
-        assert!((field.duration_s() - 30.0).abs() < 1e-12);
+        // A run ends with the deck data (10 s), not with the longer ground motion.
+        assert!((field.duration_s() - 10.0).abs() < 1e-12);
         assert!(field.deck().is_some());
         assert_eq!(field.ground().len(), 3001);
 

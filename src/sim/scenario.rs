@@ -3,7 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::error::{finite, non_negative, positive, SimError};
-use super::excitation::ExcitationField;
+use super::excitation::{ExcitationField, GroundMotion};
 use super::vehicle::VehicleParams;
 
 /// Highest speed a scenario accepts [m/s] (144 km/h).
@@ -61,6 +61,28 @@ pub enum SummaryWindow {
         /// End, record time [s].
         end_s: f64,
     },
+}
+
+impl SummaryWindow {
+    /// Record time at which the window ends under `ground` [s].
+    pub fn end_s(&self, ground: &GroundMotion) -> f64 {
+        match *self {
+            SummaryWindow::AfterGroundPga {
+                duration_s,
+                component,
+            } => ground.peak_of(component).0 + duration_s,
+            SummaryWindow::Explicit { end_s, .. } => end_s,
+        }
+    }
+
+    /// How long a deck response under `ground` should last by default [s]: the record,
+    /// and after it the bridge's free vibration up to the default window's end (a record
+    /// that ends within 5 s of its peak), so that a default run has its whole window.
+    pub fn default_deck_duration_s(ground: &GroundMotion) -> f64 {
+        ground
+            .duration_s()
+            .max(SummaryWindow::default().end_s(ground))
+    }
 }
 
 impl Default for SummaryWindow {
@@ -138,7 +160,7 @@ pub struct Scenario {
     pub lane_offset_m: f64,
     /// Record time at which the vehicle is at its origin [s] (0: when shaking starts).
     pub start_time_s: f64,
-    /// Length of the run [s]; `None` runs to the end of the excitation.
+    /// Length of the run [s]; `None` runs to the end of the excitation (`ExcitationField::duration_s`: the deck response's end on a bridge); on a bridge it may not go beyond it.
     pub duration_s: Option<f64>,
     /// Window of the headline measure.
     pub window: SummaryWindow,
@@ -191,6 +213,47 @@ impl Scenario {
         }
     }
 
+    /// Record time at which the summary window ends under `ground` [s].
+    pub fn window_end_s(&self, ground: &GroundMotion) -> f64 {
+        self.window.end_s(ground)
+    }
+
+    /// A run on a bridge must not outlast its deck data: there a vehicle on the deck
+    /// would feel exactly nothing. Its end (`start_time_s + duration_s`) and its
+    /// window's end must be within `deck_end_s` (to a millionth of a step's rounding).
+    fn check_within_deck_data(&self, deck_end_s: f64, window_end_s: f64) -> Result<(), SimError> {
+        let slack = 1e-9 * deck_end_s.abs().max(1.0);
+        if let Some(d) = self.duration_s {
+            let end = self.start_time_s + d;
+            if end > deck_end_s + slack {
+                return Err(SimError::invalid(
+                    "scenario.duration_s",
+                    d,
+                    format!(
+                        "a run that ends by the end of the deck response at {deck_end_s} s: from start_time_s = {} s it would end at {end} s, where a vehicle on the deck would feel no motion; shorten it, or compute the deck response for longer",
+                        self.start_time_s
+                    ),
+                ));
+            }
+        }
+        if window_end_s > deck_end_s + slack {
+            let which = match self.window {
+                SummaryWindow::AfterGroundPga { duration_s, .. } => {
+                    format!("the window of {duration_s} s after the ground's PGA")
+                }
+                SummaryWindow::Explicit { .. } => "the window".to_owned(),
+            };
+            return Err(SimError::invalid(
+                "scenario.window",
+                window_end_s,
+                format!(
+                    "a summary window that ends by the end of the deck response at {deck_end_s} s ({which} ends at {window_end_s} s); give a window that ends by then, or compute the deck response for longer"
+                ),
+            ));
+        }
+        Ok(())
+    }
+
     /// Checks the scenario against the field it will run in and resolves the origin to
     /// a chainage [m].
     pub fn validate(&self, field: &ExcitationField) -> Result<f64, SimError> {
@@ -229,7 +292,7 @@ impl Scenario {
         }
         match self.window {
             SummaryWindow::AfterGroundPga { duration_s, .. } => {
-                non_negative("scenario.window.duration_s", duration_s)?
+                non_negative("scenario.window.duration_s", duration_s)?;
             }
             SummaryWindow::Explicit { start_s, end_s } => {
                 finite("scenario.window.start_s", start_s)?;
@@ -242,6 +305,9 @@ impl Scenario {
                     ));
                 }
             }
+        }
+        if let Some(deck) = field.deck() {
+            self.check_within_deck_data(deck.duration_s(), self.window_end_s(field.ground()))?;
         }
         match self.origin {
             Origin::ChainageM(x) => {

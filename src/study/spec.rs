@@ -202,7 +202,7 @@ pub struct StudySpec {
     /// Summary window of every run (default: ground PGA to PGA + 5 s).
     #[serde(default)]
     pub window: Option<SummaryWindow>,
-    /// Length of every run [s] (default: to the end of the excitation).
+    /// Length of every run [s] (default: to the end of the excitation, which on a bridge is the end of the deck response; a run may not go beyond it).
     #[serde(default)]
     pub duration_s: Option<f64>,
     /// A driver who brakes to a stop, in every run (default none: speeds are held).

@@ -186,14 +186,21 @@ pub fn router(state: ApiState) -> Router {
                     .layer(axum::extract::DefaultBodyLimit::max(
                         state.upload_limit_bytes,
                     ))
-                    .layer(shed_beyond(state.max_uploads, "uploads")),
+                    .layer(shed_beyond(state.max_uploads, "uploads"))
+                    .layer(axum::middleware::from_fn_with_state(
+                        state.clone(),
+                        slow_uploads,
+                    )),
             )
             .merge(utoipa_swagger_ui::SwaggerUi::new("/docs").url("/openapi.json", document))
             .merge(super::dashboard::routes())
     };
     app.fallback(unknown_route)
         .method_not_allowed_fallback(method_not_allowed)
-        .layer(axum::middleware::from_fn(read_small_bodies))
+        .layer(axum::middleware::from_fn_with_state(
+            state.clone(),
+            read_small_bodies,
+        ))
         .layer(axum::middleware::from_fn_with_state(
             state.clone(),
             count_requests,
@@ -211,6 +218,19 @@ pub fn router(state: ApiState) -> Router {
             tower_http::request_id::MakeRequestUuid,
         ))
         .with_state(state)
+}
+
+/// Upload bodies must arrive at the minimum rate (`slow_body`): a stalled sender would
+/// hold an upload slot until the request timeout.
+async fn slow_uploads(
+    State(state): State<ApiState>,
+    request: axum::extract::Request,
+    next: axum::middleware::Next,
+) -> Response {
+    let start = tokio::time::Instant::now();
+    let rate = state.min_upload_bytes_per_s;
+    next.run(request.map(|body| super::slow_body::at_least(body, rate, start)))
+        .await
 }
 
 /// Every error is a problem document: what an extractor, a body limit or the timeout
@@ -269,8 +289,11 @@ const JSON_BODY_BYTES: u64 = 2 * 1024 * 1024;
 ///
 /// Text with a NUL character is refused here, in the path, the query and JSON bodies:
 /// PostgreSQL cannot store it (SQLite can), and one rule for both engines is better
-/// than an answer that depends on the database.
+/// than an answer that depends on the database. A body whose `Content-Length` is over
+/// the limit is refused here too, at once, instead of after the client has sent it (or
+/// after the request timeout, for one that never will).
 async fn read_small_bodies(
+    State(state): State<ApiState>,
     request: axum::extract::Request,
     next: axum::middleware::Next,
 ) -> Response {
@@ -298,6 +321,19 @@ async fn read_small_bodies(
         .get(header::CONTENT_TYPE)
         .and_then(|v| v.to_str().ok())
         .is_some_and(|v| v.starts_with("application/json"));
+    // No route takes more than the upload limit (JSON routes: 2 MB, which their
+    // extractor enforces; a JSON record upload may be larger).
+    let most = (state.upload_limit_bytes as u64).max(if json { JSON_BODY_BYTES } else { 0 });
+    if length > most {
+        // Read (and drop) what the client sends for a moment, so that one still sending
+        // reads the answer instead of meeting a closed connection; then hyper closes it.
+        let (_, body) = request.into_parts();
+        tokio::spawn(drain(body));
+        return ApiError::TooLarge(format!(
+            "the body is {length} bytes (Content-Length): the server takes at most {most} bytes (--upload-limit-mib)"
+        ))
+        .into_response();
+    }
     let limit = if json {
         JSON_BODY_BYTES
     } else {
@@ -330,6 +366,22 @@ async fn read_small_bodies(
         axum::body::Body::from(bytes),
     ))
     .await
+}
+
+/// Reads a refused body for up to 2 s or 64 MiB (a lingering close).
+async fn drain(body: axum::body::Body) {
+    use futures_util::StreamExt;
+    let mut data = body.into_data_stream();
+    let _ = tokio::time::timeout(std::time::Duration::from_secs(2), async {
+        let mut read = 0_usize;
+        while let Some(Ok(chunk)) = data.next().await {
+            read += chunk.len();
+            if read > 64 << 20 {
+                break;
+            }
+        }
+    })
+    .await;
 }
 
 /// Where a JSON value holds a string (or a key) with a NUL character, as `a.b[2]`.

@@ -18,7 +18,7 @@ use super::auth::Tenant;
 use super::error::ApiError;
 use super::state::{json_error, ApiState};
 use super::uploads::{off_thread, require_owned, uploads};
-use crate::input::assemble::absolute_deck;
+use crate::input::assemble::{absolute_deck, record_fit, RecordMismatch};
 use crate::modal::{Integrator, ModalModel, ModalOptions};
 use crate::service::store::{now_rfc3339, InputTable, JobState, NewJob, Store};
 
@@ -75,7 +75,7 @@ pub struct ResponseRequest {
     /// Output time step [s] (default: the record's).
     #[serde(default)]
     pub dt_s: Option<f64>,
-    /// Length [s] (default: the record's; the bridge then vibrates freely).
+    /// Length [s] (default: the record's, and up to 5 s after its horizontal PGA where it ends sooner, so that the default window is whole; after the record the bridge vibrates freely).
     #[serde(default)]
     pub duration_s: Option<f64>,
     /// `exact` (default) or `newmark_average` (as OpenSees steps).
@@ -575,7 +575,9 @@ pub async fn compute_response(
         }
     }
     let dt = request.dt_s.unwrap_or(ground.0.dt_s);
-    let duration = request.duration_s.unwrap_or(ground.0.duration_s);
+    // The default goes on up to 5 s past the record (to the default window's end), so
+    // bound the size by that.
+    let duration = request.duration_s.unwrap_or(ground.0.duration_s + 5.0);
     let values = (duration / dt).max(0.0) * model.nodes.len() as f64 * 3.0;
     if !values.is_finite() || values > MAX_VALUES as f64 {
         return Err(ApiError::BadRequest(format!(
@@ -705,15 +707,20 @@ pub(crate) fn stored_response(
     file: &str,
     options: &ModalOptions,
 ) -> Result<(crate::input::assemble::AbsoluteDeck, serde_json::Value), String> {
-    let (deck, notes) = absolute_deck(recording, ground, file).map_err(|e| e.to_string())?;
+    let (deck, mut notes) = absolute_deck(recording, ground, file).map_err(|e| e.to_string())?;
     deck.deck_response(file).map_err(|e| e.to_string())?;
+    // Computed under this very record: a response shorter than it is one whose
+    // `duration_s` the client chose, so it is accepted and noted.
+    let (fit, note) =
+        record_fit(&deck, ground, RecordMismatch::Accept, file).map_err(|e| e.to_string())?;
+    notes.extend(note);
     let nodes: Vec<_> = recording
         .nodes
         .iter()
         .map(|n| json!({"id": n.id, "chainage_m": n.chainage_m}))
         .collect();
     let source = json!({"bridge_model": bridge_model_id, "nodes": nodes, "chainage_m": deck.chainage_m,
-                        "notes": notes,
+                        "notes": notes, "record": fit,
                         "options": {"modes": options.modes, "dt_s": recording.dt_s, "integrator": options.integrator}});
     Ok((deck, source))
 }

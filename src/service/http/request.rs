@@ -83,7 +83,7 @@ pub struct VehicleRun {
     /// Record time at which the vehicle is at its origin [s] (default 0).
     #[serde(default)]
     pub start_time_s: f64,
-    /// Length of the run [s] (default: to the end of the excitation).
+    /// Length of the run [s] (default: to the end of the excitation, which on a bridge is the end of the deck response; a run may not go beyond it).
     #[serde(default)]
     pub duration_s: Option<f64>,
     /// Summary window (default: horizontal ground PGA to PGA + 5 s):

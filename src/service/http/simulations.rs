@@ -55,6 +55,9 @@ pub struct SimulationResult {
     pub simulation: JobOut,
     /// One entry per vehicle run, in submission order.
     pub runs: Vec<SimulationRun>,
+    /// What the results rest on that a reader must know: a deck response stored with
+    /// `mismatch=accept` (it ends before its record, so the runs end there).
+    pub notes: Vec<String>,
 }
 
 /// Submits a simulation: stored before the answer, run by a worker.
@@ -175,9 +178,11 @@ pub async fn result(
             summary,
         });
     }
+    let notes = super::uploads::accepted_mismatches(&state, [&request.field]).await?;
     Ok(Json(SimulationResult {
         simulation: job_out(job),
         runs,
+        notes,
     }))
 }
 

@@ -33,6 +33,9 @@ pub struct ApiState {
     pub max_requests: usize,
     /// Uploads parsed at once (each may hold its body and the parsed arrays in memory).
     pub max_uploads: usize,
+    /// Slowest average rate an upload's body may arrive at after the first seconds
+    /// [bytes/s] (0: any).
+    pub min_upload_bytes_per_s: u64,
     /// Runs per shard of a study (0: chosen from the study's size).
     pub shard_runs: usize,
     /// What this process does (a worker serves only health and metrics).

@@ -477,6 +477,7 @@ pub async fn study_curves(
         runs_done: done.len(),
         runs_total: runs.len(),
         curves,
+        notes: super::uploads::accepted_mismatches(&state, &request.fields).await?,
     })
     .into_response())
 }
@@ -492,6 +493,9 @@ pub struct StudyCurves {
     pub runs_total: usize,
     /// The curves.
     pub curves: Vec<study::Curve>,
+    /// What the results rest on that a reader must know: a deck response stored with
+    /// `mismatch=accept` (it ends before its record, so the runs end there).
+    pub notes: Vec<String>,
 }
 
 /// A study's fragility curves.
@@ -503,6 +507,9 @@ pub struct StudyFragility {
     pub runs_done: usize,
     /// Per vehicle and field.
     pub fragility: Vec<study::FragilityCurve>,
+    /// What the results rest on that a reader must know: a deck response stored with
+    /// `mismatch=accept` (it ends before its record, so the runs end there).
+    pub notes: Vec<String>,
 }
 
 /// A study's runs by risk.
@@ -518,6 +525,9 @@ pub struct StudyRanking {
     /// The runs that were not on the bridge during their summary window (they had left
     /// it or not reached it): ranked the same way, apart, never as the bridge's risk.
     pub off_deck: Vec<study::RankedRun>,
+    /// What the results rest on that a reader must know: a deck response stored with
+    /// `mismatch=accept` (it ends before its record, so the runs end there).
+    pub notes: Vec<String>,
 }
 
 /// `GET /v1/studies/{id}/fragility`.
@@ -525,7 +535,7 @@ pub struct StudyRanking {
     params(("id" = String, Path, description = "The study's id")),
     responses(
         (status = 200, description = "Per vehicle and field, over the finished runs at two or more PGA levels: the lognormal fragility of leaving the lane fitted by maximum likelihood (median PGA [m/s2], dispersion), or why no fit exists (`fit.status`), and the observed fraction at each level", body = StudyFragility,
-            example = json!({"state": "succeeded", "runs_done": 70, "fragility": [{"vehicle": "bus", "field": 0, "limit_state": "lateral displacement beyond the lane limit", "runs": 70, "exceeded": 31, "fit": {"status": "fitted", "median_pga_m_s2": 6.1, "dispersion": 0.42, "log_likelihood": -30.2}, "observed": [{"pga_m_s2": 1.0, "fraction": 0.0, "runs": 10}]}]})),
+            example = json!({"state": "succeeded", "runs_done": 70, "fragility": [{"vehicle": "bus", "field": 0, "limit_state": "lateral displacement beyond the lane limit", "runs": 70, "exceeded": 31, "fit": {"status": "fitted", "median_pga_m_s2": 6.1, "dispersion": 0.42, "log_likelihood": -30.2}, "observed": [{"pga_m_s2": 1.0, "fraction": 0.0, "runs": 10}]}], "notes": []})),
         (status = 404, description = "No such study", body = super::openapi::Problem, content_type = "application/problem+json"),
     ))]
 pub async fn study_fragility(
@@ -540,6 +550,7 @@ pub async fn study_fragility(
         state: job.state,
         runs_done: done.len(),
         fragility: curves,
+        notes: super::uploads::accepted_mismatches(&state, &request.fields).await?,
     })
     .into_response())
 }
@@ -569,6 +580,7 @@ pub async fn study_ranking(
         ranking: ranked.ranking,
         exceeding: ranked.exceeding,
         off_deck: ranked.off_deck,
+        notes: super::uploads::accepted_mismatches(&state, &request.fields).await?,
     })
     .into_response())
 }

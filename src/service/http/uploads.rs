@@ -14,7 +14,7 @@ use serde_json::json;
 use super::auth::Tenant;
 use super::error::ApiError;
 use super::state::ApiState;
-use crate::input::assemble::absolute_deck;
+use crate::input::assemble::{absolute_deck, record_fit, RecordFit, RecordMismatch};
 use crate::input::axes::AxisMap;
 use crate::input::bridge::files::{read_deck_files, DeckFileOptions, DeckFormat, NamedText};
 use crate::input::describe::measure;
@@ -41,9 +41,12 @@ pub(crate) async fn uploads(request: Request, default_name: &str) -> Result<Vec<
         .and_then(|v| v.to_str().ok())
         .is_some_and(|v| v.starts_with("multipart/form-data"));
     if !is_multipart {
-        let bytes = Bytes::from_request(request, &())
-            .await
-            .map_err(|e| body_error(e.status(), e.body_text()))?;
+        let bytes = Bytes::from_request(request, &()).await.map_err(|e| {
+            super::slow_body::cut_off(&e).map_or_else(
+                || body_error(e.status(), e.body_text()),
+                ApiError::RequestTimeout,
+            )
+        })?;
         if bytes.is_empty() {
             return Err(ApiError::BadRequest("the request body is empty: send the file as the body or as multipart/form-data parts".into()));
         }
@@ -58,7 +61,9 @@ pub(crate) async fn uploads(request: Request, default_name: &str) -> Result<Vec<
         .map_err(|e| ApiError::BadRequest(format!("multipart body: {e}")))?;
     // A part beyond the body limit is the upload limit's 413, not a broken body's 400.
     let part_error = |what: String, e: axum::extract::multipart::MultipartError| {
-        if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
+        if let Some(slow) = super::slow_body::cut_off(&e) {
+            ApiError::RequestTimeout(slow)
+        } else if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
             body_error(e.status(), format!("{what}: {}", e.body_text()))
         } else {
             ApiError::BadRequest(format!("{what}: {e}"))
@@ -568,6 +573,12 @@ pub struct BridgeResponseQuery {
     relative: bool,
     /// Units of the accelerations (default m/s^2).
     units: Option<String>,
+    /// A deck response that ends before the ground motion (computed under another record,
+    /// or an analysis cut short) is refused (`refuse`, the default); `accept` stores it as
+    /// it is, runs end where its data ends, and its notes say so.
+    #[serde(default)]
+    #[param(inline)]
+    mismatch: RecordMismatch,
 }
 
 /// `POST /v1/bridge-responses`: multipart with a `nodes` part (the node table), the
@@ -579,7 +590,7 @@ pub struct BridgeResponseQuery {
         description = "Parts: `nodes` (the deck node table, unless `bridge` is given), the response files (parts `X`, `Y`, `Z`, `RX`, or files named `*_X` ...: OpenSees recorder output, wide CSV or JSON as docs/inputs.md describes), and optionally one `recorder` part per response file with its OpenSees recorder command"),
     responses(
         (status = 201, description = "Stored as absolute accelerations; `Location` names it", body = BridgeResponseOut,
-            example = json!({"bridge_response": {"id": "5b7c1d2e-0f3a-4b6c-8d9e-1a2b3c4d5e6f", "name": "deck_accel_X.out", "created_at": "2026-12-12T13:48:46.123456Z", "ground_motion_id": "8c1f0f9e-5d7a-4f2e-9a57-3d2b8f3c1e10", "bridge_id": null, "dt_s": 0.01, "steps": 3619, "nodes": 91, "has_torsion": false}, "nodes": [{"id": "1001", "chainage_m": 0.0}], "notes": []})),
+            example = json!({"bridge_response": {"id": "5b7c1d2e-0f3a-4b6c-8d9e-1a2b3c4d5e6f", "name": "deck_accel_X.out", "created_at": "2026-12-12T13:48:46.123456Z", "ground_motion_id": "8c1f0f9e-5d7a-4f2e-9a57-3d2b8f3c1e10", "bridge_id": null, "dt_s": 0.01, "steps": 3619, "nodes": 91, "has_torsion": false}, "nodes": [{"id": "1001", "chainage_m": 0.0}], "notes": [], "record": {"ground_duration_s": 36.18, "ground_dt_s": 0.01, "deck_duration_s": 36.18, "deck_dt_s": 0.01, "mismatch_accepted": false}})),
         (status = 400, description = "A file cannot be read or does not fit the node table or the ground motion (the problem names the file, line and node)", body = super::openapi::Problem, content_type = "application/problem+json"),
         (status = 413, description = "Larger than the upload limit", body = super::openapi::Problem, content_type = "application/problem+json"),
         (status = 503, description = "Too many uploads at once; retry after `Retry-After` seconds", body = super::openapi::Problem, content_type = "application/problem+json"),
@@ -638,7 +649,7 @@ pub async fn upload_bridge_response(
             ))
         })?;
     let name = query.name.clone();
-    let (format, relative) = (query.format, query.relative);
+    let (format, relative, mismatch) = (query.format, query.relative, query.mismatch);
     let built = off_thread(move || {
         let text = |u: &Upload| {
             std::str::from_utf8(&u.bytes).map(str::to_owned).map_err(|e| format!("{}: not UTF-8 text: {e}", u.name))
@@ -673,12 +684,14 @@ pub async fn upload_bridge_response(
         let table_ref = table.as_ref().map(|(name, text)| NamedText { name, text });
         let recording = read_deck_files(table_ref, &named, &options).map_err(|e| e.to_string())?;
         let file = responses.first().map(|(n, _)| n.clone()).unwrap_or_default();
-        let (deck, notes) = absolute_deck(&recording, &ground, &file).map_err(|e| e.to_string())?;
+        let (deck, mut notes) = absolute_deck(&recording, &ground, &file).map_err(|e| e.to_string())?;
+        let (fit, note) = record_fit(&deck, &ground, mismatch, &file).map_err(|e| e.to_string())?;
+        notes.extend(note);
         // The solver must accept it before it is stored.
         deck.deck_response(&file).map_err(|e| e.to_string())?;
         let nodes: Vec<_> = recording.nodes.iter().map(|n| json!({"id": n.id, "chainage_m": n.chainage_m})).collect();
         let source = json!({"files": responses.iter().map(|(n, _)| n).collect::<Vec<_>>(), "nodes": nodes,
-                            "chainage_m": deck.chainage_m, "notes": notes});
+                            "chainage_m": deck.chainage_m, "notes": notes, "record": fit});
         Ok::<_, String>((name.unwrap_or(file), deck, source))
     })
     .await?;
@@ -712,6 +725,9 @@ pub struct BridgeResponseOut {
     pub nodes: Vec<crate::input::bridge::DeckNode>,
     /// What the readers (or the modal computation) noted.
     pub notes: Vec<String>,
+    /// The record it was computed under and how the two fit (absent on responses stored
+    /// before it was recorded).
+    pub record: Option<RecordFit>,
 }
 
 impl BridgeResponseOut {
@@ -721,8 +737,47 @@ impl BridgeResponseOut {
             bridge_response: info,
             nodes: serde_json::from_value(source["nodes"].clone()).unwrap_or_default(),
             notes: serde_json::from_value(source["notes"].clone()).unwrap_or_default(),
+            record: serde_json::from_value(source["record"].clone()).ok(),
         }
     }
+}
+
+/// The notes every result on `fields` carries: for each field whose deck response was
+/// stored with `mismatch=accept`, what does not fit (prefixed by the field's index where
+/// there are several).
+pub(crate) async fn accepted_mismatches<'a>(
+    state: &ApiState,
+    fields: impl IntoIterator<Item = &'a super::request::FieldRef>,
+) -> Result<Vec<String>, ApiError> {
+    let fields: Vec<_> = fields.into_iter().collect();
+    let mut notes = Vec::new();
+    for (i, field) in fields.iter().enumerate() {
+        let Some((_, Some(response))) = field.inputs() else {
+            continue;
+        };
+        let Some((_, source)) = state.shared.store.bridge_response(response).await? else {
+            continue;
+        };
+        let source: serde_json::Value = serde_json::from_str(&source).unwrap_or_default();
+        let record: Option<RecordFit> = serde_json::from_value(source["record"].clone()).ok();
+        if !record.is_some_and(|r| r.mismatch_accepted) {
+            continue;
+        }
+        let stored: Vec<String> =
+            serde_json::from_value(source["notes"].clone()).unwrap_or_default();
+        let prefix = if fields.len() > 1 {
+            format!("field {i}: ")
+        } else {
+            String::new()
+        };
+        notes.extend(
+            stored
+                .iter()
+                .filter(|n| n.starts_with("mismatch accepted"))
+                .map(|n| format!("{prefix}bridge response {response}: {n}")),
+        );
+    }
+    Ok(notes)
 }
 
 /// `GET /v1/bridge-responses/{id}`.

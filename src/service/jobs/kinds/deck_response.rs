@@ -59,7 +59,11 @@ pub(crate) async fn run(shared: &Arc<Shared>, claim: &Claim, stop: &AtomicBool) 
     };
     let options = ModalOptions {
         dt_s: request.dt_s,
-        duration_s: request.duration_s,
+        duration_s: Some(
+            request
+                .duration_s
+                .unwrap_or_else(|| crate::sim::SummaryWindow::default_deck_duration_s(&ground)),
+        ),
         modes: request.modes,
         integrator: request.integrator,
     };
