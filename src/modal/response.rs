@@ -23,6 +23,34 @@ pub enum Integrator {
     NewmarkAverage,
 }
 
+/// How much Newmark's average acceleration at step `dt_s` lengthens an undamped period
+/// `period_s`, as a fraction: T̄/T − 1, from tan(ω̄·dt/2) = ω·dt/2.
+pub fn newmark_period_elongation(period_s: f64, dt_s: f64) -> f64 {
+    let half = std::f64::consts::PI * dt_s / period_s;
+    half / half.atan() - 1.0
+}
+
+/// Which integrator was used and why, with what Newmark at this step does to the
+/// longest and the shortest period used (docs/model.md, "Integrators").
+fn integrator_note(integrator: Integrator, modes: &[super::Mode], dt_s: f64) -> String {
+    let periods = modes.iter().map(|m| m.period_s);
+    let longest = periods.clone().fold(0.0, f64::max);
+    let shortest = periods.fold(f64::INFINITY, f64::min);
+    let elongation = format!(
+        "Newmark's average acceleration at {dt_s} s lengthens the periods by {:.2} % ({longest:.3} s) to {:.2} % ({shortest:.4} s), which drifts the phase by that share of a cycle per cycle",
+        100.0 * newmark_period_elongation(longest, dt_s),
+        100.0 * newmark_period_elongation(shortest, dt_s),
+    );
+    match integrator {
+        Integrator::Exact => format!(
+            "integrated exactly for ground motion linear between samples (the model's own response at any step); {elongation}: to reproduce an FE program's time history at that step, ask for newmark_average"
+        ),
+        Integrator::NewmarkAverage => format!(
+            "integrated by Newmark's average acceleration, to reproduce an FE program's time history at this step; {elongation}: for the model's own response, ask for exact"
+        ),
+    }
+}
+
 /// What to compute.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -186,12 +214,9 @@ pub fn deck_response(
 
     let excited: [bool; 3] = std::array::from_fn(|d| ground[d].iter().any(|a| *a != 0.0));
     let mut notes = vec![format!(
-        "computed by modal superposition of {n_modes} of {} modes ({}), dt {dt} s, {steps} steps",
+        "computed by modal superposition of {n_modes} of {} modes, dt {dt} s, {steps} steps; {}",
         model.modes.len(),
-        match options.integrator {
-            Integrator::Exact => "exact integration for ground motion linear between samples",
-            Integrator::NewmarkAverage => "Newmark average acceleration",
-        }
+        integrator_note(options.integrator, &model.modes[..n_modes], dt)
     )];
     if let Some(share) = model.effective_mass_share(Some(n_modes)) {
         notes.push(format!(
@@ -540,5 +565,64 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert_eq!(e, "ground.z: sample 1 is not a finite number");
+    }
+
+    /// The period lengthening of Newmark's average acceleration against a free
+    /// vibration stepped by the method itself (an independent count of zero crossings):
+    /// the formula of the notes, 1.44 % for the 6.65 Hz mode at the 0.01 s step of the
+    /// case issue 17 reports, 3.2 % at dt = T/10 (Chopra's Fig. 5.5.2 reads about 3 %).
+    #[test]
+    fn newmarks_period_lengthening_is_what_the_notes_say() {
+        for (period_s, dt_s) in [(1.0 / 6.65, 0.01), (1.0, 0.1), (2.0, 0.01)] {
+            let omega2 = (std::f64::consts::TAU / period_s).powi(2);
+            let (mut u, mut v, mut a) = (1.0_f64, 0.0_f64, -omega2);
+            let (mut crossings, mut first, mut last, mut t) = (0, 0.0, 0.0, 0.0);
+            while crossings < 401 {
+                // Average acceleration: u' = u + dt v + dt²/4 (a + a').
+                let a_next = -omega2 * (u + dt_s * v + dt_s * dt_s / 4.0 * a)
+                    / (1.0 + omega2 * dt_s * dt_s / 4.0);
+                let u_next = u + dt_s * v + dt_s * dt_s / 4.0 * (a + a_next);
+                let v_next = v + dt_s / 2.0 * (a + a_next);
+                if u > 0.0 && u_next <= 0.0 {
+                    let at = t + dt_s * u / (u - u_next);
+                    if crossings == 0 {
+                        first = at;
+                    }
+                    last = at;
+                    crossings += 1;
+                }
+                (u, v, a, t) = (u_next, v_next, a_next, t + dt_s);
+            }
+            let measured = (last - first) / 400.0 / period_s - 1.0;
+            let formula = newmark_period_elongation(period_s, dt_s);
+            assert!(
+                (measured - formula).abs() < 1e-4 * formula.max(1e-3),
+                "{period_s} s at {dt_s} s: {measured} vs {formula}"
+            );
+        }
+        assert!((newmark_period_elongation(1.0 / 6.65, 0.01) - 0.014383).abs() < 1e-6);
+        // The note of a response says which integrator and why, with these numbers.
+        let mode = |period_s: f64| crate::modal::Mode {
+            period_s,
+            damping_ratio: 0.02,
+            participation: [0.0; 3],
+            shape: [vec![], vec![], vec![]],
+            modal_mass_kg: None,
+        };
+        let modes = [mode(1.0), mode(1.0 / 6.65)];
+        let exact = integrator_note(Integrator::Exact, &modes, 0.01);
+        assert!(
+            exact.starts_with("integrated exactly")
+                && exact.contains("by 0.03 % (1.000 s) to 1.44 % (0.1504 s)")
+                && exact.ends_with("ask for newmark_average"),
+            "{exact}"
+        );
+        let newmark = integrator_note(Integrator::NewmarkAverage, &modes, 0.01);
+        assert!(
+            newmark.starts_with("integrated by Newmark's average acceleration")
+                && newmark.ends_with("ask for exact"),
+            "{newmark}"
+        );
+        assert!((newmark_period_elongation(1.0, 0.1) - 0.032075).abs() < 1e-6);
     }
 }
