@@ -3137,3 +3137,86 @@ fn stalled_uploads_give_their_slots_back() {
     drop(stalled);
     assert_eq!(upload().status().as_u16(), 201);
 }
+
+/// Names and labels are counted in characters, not bytes, and hold no control
+/// characters: each endpoint that takes one refuses U+0007 naming the field, and a
+/// vehicle name of 100 two-byte characters is 100 characters.
+#[test]
+fn names_and_labels_refuse_control_characters_and_count_characters() {
+    let Some(db) = Db::new(Backend::Sqlite) else {
+        return;
+    };
+    let s = Server::start(&db, &[]);
+    let c = client();
+    let files = tempfile::tempdir().unwrap();
+    write_inputs(files.path());
+    let bell = "bad%07name";
+    let record = std::fs::read(files.path().join("record.txt")).unwrap();
+    let nodes = std::fs::read(files.path().join("nodes.csv")).unwrap();
+    let refused = |r: reqwest::blocking::Response, what: &str| {
+        assert_eq!(r.status().as_u16(), 400, "{what}");
+        let p: Value = r.json().unwrap();
+        let detail = p["detail"].as_str().unwrap().to_owned();
+        assert!(
+            detail.contains("control character U+00"),
+            "{what}: {detail}"
+        );
+        detail
+    };
+    let d = refused(
+        c.post(s.url(&format!("/v1/ground-motions?units=gal&name={bell}")))
+            .body(record.clone())
+            .send()
+            .unwrap(),
+        "ground motion",
+    );
+    assert!(d.starts_with("name: character 4"), "{d}");
+    refused(
+        c.post(s.url(&format!("/v1/bridges?name={bell}")))
+            .body(nodes)
+            .send()
+            .unwrap(),
+        "bridge",
+    );
+    refused(
+        c.post(s.url("/v1/ground-motions/synthetic"))
+            .json(&json!({"name": "bad\u{7}name", "spec": {"filter": {"kind": "kanai_tajimi", "f_g_hz": 2.5, "zeta_g": 0.6}, "pga_m_s2": [2.9, 2.9, 1.9], "seed": 1}}))
+            .send()
+            .unwrap(),
+        "synthetic",
+    );
+    refused(
+        c.post(s.url("/v1/vehicles"))
+            .json(&json!({"name": "bad\u{7}name", "base": "car", "params": {}}))
+            .send()
+            .unwrap(),
+        "vehicle",
+    );
+    let d = refused(
+        c.post(s.url("/v1/simulations"))
+            .json(&json!({"field": "example", "vehicles": [{"vehicle": "car", "speed_m_s": 10.0, "label": "lane\u{1b}[31m 1"}]}))
+            .send()
+            .unwrap(),
+        "simulation label",
+    );
+    assert!(
+        d.starts_with("vehicles[0]: label: character 5") && d.contains("U+001B"),
+        "{d}"
+    );
+    // Characters, not bytes: 100 × 'é' (200 bytes) is a valid vehicle name, 101 is not.
+    let name = "é".repeat(100);
+    let r = c
+        .post(s.url("/v1/vehicles"))
+        .json(&json!({"name": name, "base": "car", "params": {}}))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 201, "{}", r.text().unwrap());
+    let r = c
+        .post(s.url("/v1/vehicles"))
+        .json(&json!({"name": "é".repeat(101), "base": "car", "params": {}}))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 400);
+    let p: Value = r.json().unwrap();
+    assert!(p["detail"].as_str().unwrap().contains("it has 101"), "{p}");
+}

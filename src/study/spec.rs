@@ -413,8 +413,17 @@ impl StudySpec {
                     fields.len()
                 ));
             }
-            if run.label.as_ref().is_some_and(|l| l.chars().count() > 200) {
-                return Err(format!("{at}.label: at most 200 characters"));
+            if let Some(label) = &run.label {
+                if label.chars().count() > 200 {
+                    return Err(format!("{at}.label: at most 200 characters"));
+                }
+                // Labels are echoed in listings, logs and plots.
+                if let Some(c) = label.chars().find(|c| c.is_control()) {
+                    return Err(format!(
+                        "{at}.label: holds the control character U+{:04X}, which no label may hold",
+                        c as u32
+                    ));
+                }
             }
             let vehicle = run.vehicle.params().map_err(|e| format!("{at}: {e}"))?;
             let mut s = base(vehicle, Origin::ChainageM(run.chainage_m), run.speed_m_s);

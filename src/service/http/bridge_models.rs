@@ -284,6 +284,7 @@ async fn store_bridge_model(
     let files = uploads(request, "model.json").await?;
     let Query(query) = query.map_err(super::state::query_error)?;
     let name = query.name.unwrap_or_else(|| "bridge model".to_owned());
+    super::state::check_text("name", &name, 200)?;
     let damping =
         crate::input::modal_report::damping_from(query.damping_ratio, query.rayleigh.as_deref())
             .map_err(ApiError::BadRequest)?;
@@ -526,6 +527,9 @@ pub async fn compute_response(
     body: Result<Json<ResponseRequest>, axum::extract::rejection::JsonRejection>,
 ) -> Result<Response, ApiError> {
     let Json(request) = body.map_err(json_error)?;
+    if let Some(name) = &request.name {
+        super::state::check_text("name", name, 200)?;
+    }
     let (_, model) = state
         .shared
         .store

@@ -253,6 +253,7 @@ pub async fn create_bridge(
         }
     })?;
     let name = query.name.unwrap_or_else(|| "bridge".to_owned());
+    super::state::check_text("name", &name, 200)?;
     let file = format!("{name}.nodes");
     let nodes = read_node_table(&body, &file).map_err(|e| ApiError::BadRequest(e.to_string()))?;
     let info = state

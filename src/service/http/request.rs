@@ -199,8 +199,8 @@ impl SimulationRequest {
             .enumerate()
             .map(|(i, run)| {
                 let at = |e: String| format!("vehicles[{i}]: {e}");
-                if run.label.as_ref().is_some_and(|l| l.chars().count() > 200) {
-                    return Err(at("label: at most 200 characters".into()));
+                if let Some(label) = &run.label {
+                    super::state::check_text("label", label, 200).map_err(|e| at(e.to_string()))?;
                 }
                 let vehicle = match &run.vehicle {
                     VehicleSpec::Preset(name) => Preset::from_name(name)

@@ -210,6 +210,26 @@ pub fn json_error(e: JsonRejection) -> ApiError {
     }
 }
 
+/// A name or label a client gives: 1 to `max_chars` characters (not bytes), not only
+/// blanks, no control characters (a NUL cannot be stored on PostgreSQL, a line break or
+/// an escape would forge log lines and garble listings).
+pub fn check_text(field: &str, text: &str, max_chars: usize) -> Result<(), ApiError> {
+    let count = text.chars().count();
+    if text.trim().is_empty() || count > max_chars {
+        return Err(ApiError::BadRequest(format!(
+            "{field}: give 1 to {max_chars} characters (not only blanks); it has {count}"
+        )));
+    }
+    if let Some((at, c)) = text.chars().enumerate().find(|(_, c)| c.is_control()) {
+        return Err(ApiError::BadRequest(format!(
+            "{field}: character {} is the control character U+{:04X}, which no name or label may hold",
+            at + 1,
+            c as u32
+        )));
+    }
+    Ok(())
+}
+
 /// A query string that does not parse: 400 naming the parameter.
 pub fn query_error(e: axum::extract::rejection::QueryRejection) -> ApiError {
     ApiError::BadRequest(format!("query: {}", e.body_text()))

@@ -240,6 +240,9 @@ pub(crate) async fn read_motion_files(
     if files.is_empty() {
         return Err(ApiError::BadRequest("no record file in the request".into()));
     }
+    if let Some(name) = &query.name {
+        super::state::check_text("name", name, 200)?;
+    }
     let options = read_options(query.format.as_deref(), query.units.as_deref(), query.dt_s)?;
     let axes = query
         .axes
@@ -404,6 +407,7 @@ pub async fn create_synthetic_ground_motion(
 ) -> Result<Response, ApiError> {
     let Json(request) = body.map_err(super::state::json_error)?;
     let name = request.name.unwrap_or_else(|| "synthetic".to_owned());
+    super::state::check_text("name", &name, 200)?;
     let spec = request.spec;
     let (motion, source, measures) = off_thread(move || {
         let made = crate::synth::synthesize(&spec).map_err(|e| format!("spec.{e}"))?;
@@ -648,6 +652,9 @@ pub async fn upload_bridge_response(
                 query.ground_motion
             ))
         })?;
+    if let Some(name) = &query.name {
+        super::state::check_text("name", name, 200)?;
+    }
     let name = query.name.clone();
     let (format, relative, mismatch) = (query.format, query.relative, query.mismatch);
     let built = off_thread(move || {

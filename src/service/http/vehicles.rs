@@ -257,11 +257,7 @@ pub async fn create_vehicle(
 ) -> Result<Response, ApiError> {
     let Json(new) = body.map_err(super::state::json_error)?;
     let name = new.name.trim();
-    if name.is_empty() || name.len() > 100 {
-        return Err(ApiError::BadRequest(
-            "name: give 1 to 100 characters".into(),
-        ));
-    }
+    super::state::check_text("name", name, 100)?;
     if Preset::from_name(name).is_some() {
         return Err(ApiError::BadRequest(format!(
             "name: `{name}` is a preset's name; choose another"
