@@ -125,6 +125,9 @@ impl AbsoluteDeck {
     }
 }
 
+/// How the note of an accepted mismatch starts (results on such a deck response repeat it).
+pub const MISMATCH_ACCEPTED: &str = "mismatch accepted";
+
 /// What to do with a deck response that ends before the ground motion it is paired with.
 #[derive(
     Debug,
@@ -204,7 +207,7 @@ pub fn record_fit(
             RecordMismatch::Accept => {
                 fit.mismatch_accepted = true;
                 Some(format!(
-                    "mismatch accepted: {misfit}; runs end at {deck_s} s and feel nothing of the record after it"
+                    "{MISMATCH_ACCEPTED}: {misfit}; runs end at {deck_s} s and feel nothing of the record after it"
                 ))
             }
         }

@@ -220,7 +220,7 @@ impl Scenario {
 
     /// A run on a bridge must not outlast its deck data: there a vehicle on the deck
     /// would feel exactly nothing. Its end (`start_time_s + duration_s`) and its
-    /// window's end must be within `deck_end_s` (to a millionth of a step's rounding).
+    /// window's end must be within `deck_end_s` (to rounding: 1e-9 of its length).
     fn check_within_deck_data(&self, deck_end_s: f64, window_end_s: f64) -> Result<(), SimError> {
         let slack = 1e-9 * deck_end_s.abs().max(1.0);
         if let Some(d) = self.duration_s {

@@ -780,7 +780,7 @@ pub(crate) async fn accepted_mismatches<'a>(
         notes.extend(
             stored
                 .iter()
-                .filter(|n| n.starts_with("mismatch accepted"))
+                .filter(|n| n.starts_with(crate::input::assemble::MISMATCH_ACCEPTED))
                 .map(|n| format!("{prefix}bridge response {response}: {n}")),
         );
     }
