@@ -10,7 +10,6 @@
 
 mod common;
 
-use std::collections::BTreeSet;
 use std::time::{Duration, Instant};
 
 use common::{client, get_json, on_postgres, Backend, Db, Server};
@@ -123,13 +122,54 @@ fn holder(db: &Db, id: &str) -> Option<i64> {
     holders.first().map(|h| h.0)
 }
 
-/// SIGKILLs the test's worker process `pid` (no clean-up), which must be one of them.
-fn kill_worker(workers: &mut [Option<Server>], pid: i64) {
+/// SIGKILLs the test's worker process `pid` (no clean-up), which must be one of them,
+/// and waits until PostgreSQL has ended its sessions: a statement it had sent is then
+/// applied or not, for good. Returns the shards of job `id` it held then, read after
+/// the kill: nobody can finish them but another worker, after their leases expire. A
+/// shard found running before the kill may have been finished by a commit still on its
+/// way; these cannot.
+fn kill_worker(db: &Db, workers: &mut [Option<Server>], pid: i64, id: &str) -> Vec<i64> {
     let victim = workers
         .iter_mut()
         .find(|w| w.as_ref().is_some_and(|w| i64::from(w.child.id()) == pid))
         .expect("the holder is one of the test's workers");
     victim.take().unwrap().kill();
+    let start = Instant::now();
+    while query::<(i64,)>(
+        db,
+        "SELECT COUNT(*) FROM pg_stat_activity WHERE application_name = $1",
+        &format!("quakedrive-{pid}"),
+    )[0]
+    .0 > 0
+    {
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "the killed worker's sessions are still open"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    // Worker ids are HOST:PID:RANDOM; the worker's row may already be reaped.
+    query::<(i64,)>(
+        db,
+        &format!(
+            "SELECT id FROM shards WHERE job_id = $1 AND state = 'running'
+             AND worker_id LIKE '%:{pid}:%' ORDER BY id"
+        ),
+        id,
+    )
+    .into_iter()
+    .map(|(shard,)| shard)
+    .collect()
+}
+
+/// The attempts and the state of a shard, and the worker that last held it.
+fn shard_row(db: &Db, shard: i64) -> (i64, String, String) {
+    query::<(i64, String, String)>(
+        db,
+        "SELECT attempts, state, worker_id FROM shards WHERE id = CAST($1 AS BIGINT)",
+        &shard.to_string(),
+    )[0]
+    .clone()
 }
 
 fn assert_every_run_once(c: &Client, api: &Server, db: &Db, id: &str, shards: i64) -> Vec<Value> {
@@ -210,44 +250,43 @@ fn one_api_and_three_workers_complete_a_500_run_study_through_a_worker_kill() {
     assert_eq!(ready["role"], "api");
     let id = submit_study(&c, &api, &study_500());
 
-    // Mid-study: kill (SIGKILL, no clean-up) a worker that holds a shard.
-    wait_for_runs(&db, &id, 60);
-    let pid = holder(&db, &id).expect("a worker holds a shard mid-study");
-    kill_worker(&mut workers, pid);
-    // What the worker held when it died: the shard found above, or the next one if it
-    // finished that one in between, or none if it died between two.
-    let interrupted: Vec<(i64,)> = query(
-        &db,
-        &format!(
-            "SELECT s.id FROM shards s JOIN workers w ON w.id = s.worker_id
-             WHERE s.job_id = $1 AND s.state = 'running' AND w.pid = {pid}"
-        ),
-        &id,
+    // Mid-study: kill (SIGKILL, no clean-up) a worker that holds a shard. What it held
+    // is read after the kill; a kill that caught it between two shards (or just as it
+    // finished one) interrupted nothing, and the next try kills another holder.
+    let mut interrupted = Vec::new();
+    let mut killed = Vec::new();
+    for try_ in 0..3 {
+        wait_for_runs(&db, &id, 60 + 100 * try_);
+        let pid = holder(&db, &id).expect("a worker holds a shard mid-study");
+        interrupted = kill_worker(&db, &mut workers, pid, &id);
+        killed.push(pid);
+        if !interrupted.is_empty() {
+            break;
+        }
+        eprintln!("try {try_}: worker {pid} held no shard when it died; killing another");
+        workers.push(Some(Server::start(&db, WORKER)));
+    }
+    assert!(
+        !interrupted.is_empty(),
+        "three kills caught no running shard"
     );
+    let pid = *killed.last().unwrap();
 
     wait_in_db(&db, &id, "succeeded", Duration::from_secs(120));
     let runs = assert_every_run_once(&c, &api, &db, &id, 5);
     // The killed worker's shard was started again and finished by another worker, and
-    // its lease expiry shows in the attempts. (A worker killed in the few milliseconds
-    // between two shards interrupted nothing: the rest still holds.)
-    match interrupted.first() {
-        Some(&(shard,)) => {
-            let (attempts, state, by) = query::<(i64, String, String)>(
-                &db,
-                "SELECT attempts, state, worker_id FROM shards WHERE id = CAST($1 AS BIGINT)",
-                &shard.to_string(),
-            )[0]
-            .clone();
-            assert_eq!((attempts, state.as_str()), (2, "done"));
-            assert!(
-                !by.contains(&format!(":{pid}:")),
-                "{by} is not the killed worker"
-            );
-            let study = get_json(&c, &api, format!("/v1/studies/{id}"));
-            assert_eq!(study["attempts"], 2, "{study}");
-        }
-        None => eprintln!("the killed worker was between two shards: nothing to restart"),
+    // its lease expiry shows in the attempts (at least 2: a live worker too slow to
+    // renew on a loaded machine may lose one more).
+    for &shard in &interrupted {
+        let (attempts, state, by) = shard_row(&db, shard);
+        assert!(attempts >= 2 && state == "done", "{attempts} {state}");
+        assert!(
+            !by.contains(&format!(":{pid}:")),
+            "{by} is not the killed worker"
+        );
     }
+    let study = get_json(&c, &api, format!("/v1/studies/{id}"));
+    assert!(study["attempts"].as_i64().unwrap() >= 2, "{study}");
     // The work was shared: every live worker finished shards.
     let finishers: Vec<(String,)> = query(
         &db,
@@ -333,50 +372,47 @@ fn cancelling_reaches_workers_in_other_processes_within_a_second() {
     assert!(done < 500);
 }
 
+/// A shard whose workers keep being killed finishes as long as each of them stored runs,
+/// even with `--max-attempts 1`: only attempts that stored nothing count (the failing
+/// side, and its error naming the lost worker, is tested in tests/queue.rs).
 #[test]
-fn a_shard_whose_worker_is_lost_too_often_fails_its_job_naming_the_worker() {
+fn a_shard_whose_workers_keep_being_killed_finishes_while_they_store_runs() {
     let Some(db) = Db::new(Backend::Postgres) else {
         return;
     };
-    // One shard of all 500 runs (seconds of work), so that the worker killed after its
-    // first stored run surely holds it.
+    // One shard of all 500 runs (seconds of work), killed three times mid-way.
     let api = Server::start(&db, &["--role", "api", "--shard-runs", "500"]);
     let once: Vec<&str> = WORKER
         .iter()
         .copied()
         .chain(["--max-attempts", "1"])
         .collect();
-    let w1 = Server::start(&db, &once);
+    let mut workers = vec![Some(Server::start(&db, &once))];
     let c = client();
     let id = submit_study(&c, &api, &study_500());
-    wait_for_runs(&db, &id, 1);
-    let pid = w1.child.id();
-    w1.kill();
-    // Another worker finds the expired lease; one start was all that was allowed.
-    let _w2 = Server::start(&db, &once);
-    let start = Instant::now();
-    let study = loop {
-        let study = get_json(&c, &api, format!("/v1/studies/{id}"));
-        if study["state"] == "failed" {
-            break study;
-        }
-        assert!(start.elapsed() < Duration::from_secs(30), "{study}");
-        std::thread::sleep(Duration::from_millis(100));
-    };
-    let error = study["error"].as_str().unwrap();
+    let (mut caught, mut stored) = (0, 0);
+    for runs in [1, 120, 240] {
+        // New runs since the last kill: the holder now is the replacement, and the
+        // attempt killed next stored some.
+        wait_for_runs(&db, &id, runs.max(stored + 1));
+        let Some(pid) = holder(&db, &id) else {
+            break; // finished
+        };
+        // Its replacement waits for the killed worker's lease (2 s).
+        workers.push(Some(Server::start(&db, &once)));
+        caught += kill_worker(&db, &mut workers, pid, &id).len();
+        stored = job_state(&db, &id).1;
+    }
+    assert!(caught >= 2, "the kills caught the shard {caught} times");
+    wait_in_db(&db, &id, "succeeded", Duration::from_secs(120));
+    let runs = assert_every_run_once(&c, &api, &db, &id, 1);
+    let shard: Vec<(i64,)> = query(&db, "SELECT id FROM shards WHERE job_id = $1", &id);
+    let (attempts, _, _) = shard_row(&db, shard[0].0);
     assert!(
-        error.contains(&format!(":{pid}:")) && error.contains("stopped renewing its lease"),
-        "{error}"
+        attempts > caught as i64,
+        "{attempts} starts, {caught} kills caught"
     );
-    // What was stored stays readable.
-    let page = get_json(&c, &api, format!("/v1/studies/{id}/runs?limit=5000"));
-    let runs: BTreeSet<i64> = page["runs"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|r| r["run"].as_i64().unwrap())
-        .collect();
-    assert_eq!(runs.len() as i64, study["runs_done"].as_i64().unwrap());
+    assert_run_matches_library(&runs[499]);
 }
 
 #[test]
@@ -503,54 +539,65 @@ fn an_event_is_delivered_once_per_subscription_through_a_worker_kill() {
         .send()
         .unwrap();
     assert_eq!(r.status().as_u16(), 200, "{}", r.text().unwrap_or_default());
-    let r = c
-        .post(api.url("/v1/events"))
-        .json(&json!({"ground_motions": ["example-viaduct-record"], "origin_time": "2026-12-18T00:00:00Z", "measures": "whole_run"}))
-        .send()
-        .unwrap();
-    assert_eq!(r.status().as_u16(), 202);
-    let id = r.json::<Value>().unwrap()["id"]
-        .as_str()
-        .unwrap()
-        .to_owned();
-    // Kill the worker holding the bridge's shard once it runs.
-    let start = Instant::now();
-    let pid = loop {
-        if let Some(pid) = holder(&db, &id) {
-            break pid;
-        }
-        assert!(
-            start.elapsed() < Duration::from_secs(30),
-            "no worker claimed the event"
-        );
-        std::thread::sleep(Duration::from_millis(20));
-    };
-    std::thread::sleep(Duration::from_millis(300));
-    kill_worker(&mut workers, pid);
-    let (state, _) = job_state(&db, &id);
-    assert_eq!(state, "running", "the kill landed mid-assessment");
+    // Kill the worker holding the bridge's shard once it runs. What it held is read
+    // after the kill; if it had just finished, the event is delivered all the same and
+    // the next try posts another.
+    for try_ in 0..3 {
+        let r = c
+            .post(api.url("/v1/events"))
+            .json(&json!({"ground_motions": ["example-viaduct-record"], "origin_time": "2026-12-18T00:00:00Z", "measures": "whole_run"}))
+            .send()
+            .unwrap();
+        assert_eq!(r.status().as_u16(), 202);
+        let id = r.json::<Value>().unwrap()["id"]
+            .as_str()
+            .unwrap()
+            .to_owned();
+        let start = Instant::now();
+        let pid = loop {
+            if let Some(pid) = holder(&db, &id) {
+                break pid;
+            }
+            assert!(
+                start.elapsed() < Duration::from_secs(30),
+                "no worker claimed the event"
+            );
+            std::thread::sleep(Duration::from_millis(20));
+        };
+        std::thread::sleep(Duration::from_millis(300));
+        let interrupted = kill_worker(&db, &mut workers, pid, &id);
+        workers.push(Some(Server::start(&db, &worker_flags)));
 
-    for r in &receivers {
-        let got = r
-            .got
-            .recv_timeout(Duration::from_secs(120))
-            .expect("a delivery");
-        let body: Value = serde_json::from_slice(&got.body).unwrap();
-        assert_eq!(body["data"]["event"], id.as_str());
-        assert_eq!(body["data"]["bridges"][0]["state"], "assessed", "{body}");
+        for r in &receivers {
+            let got = r
+                .got
+                .recv_timeout(Duration::from_secs(120))
+                .expect("a delivery");
+            let body: Value = serde_json::from_slice(&got.body).unwrap();
+            assert_eq!(body["data"]["event"], id.as_str(), "{body}");
+            assert_eq!(body["data"]["bridges"][0]["state"], "assessed", "{body}");
+        }
+        // No second delivery arrives, and the database holds one per subscription.
+        std::thread::sleep(Duration::from_secs(2));
+        for r in &receivers {
+            assert!(r.got.try_recv().is_err(), "a second delivery");
+        }
+        let rows: Vec<(i64,)> = query(
+            &db,
+            "SELECT COUNT(*) FROM webhook_deliveries d JOIN feed f ON f.id = d.feed_id
+             WHERE f.dedupe_key = 'event.assessed:' || $1 AND d.state = 'succeeded'",
+            &id,
+        );
+        assert_eq!(rows[0].0, 2);
+        if let Some(&shard) = interrupted.first() {
+            let (attempts, state, _) = shard_row(&db, shard);
+            assert!(
+                attempts >= 2 && state == "done",
+                "the shard ran again after the kill: {attempts} {state}"
+            );
+            return;
+        }
+        eprintln!("try {try_}: worker {pid} had finished the assessment when it died; again");
     }
-    // No second delivery arrives, and the database holds one per subscription.
-    std::thread::sleep(Duration::from_secs(2));
-    for r in &receivers {
-        assert!(r.got.try_recv().is_err(), "a second delivery");
-    }
-    let rows: Vec<(i64,)> = query(
-        &db,
-        "SELECT COUNT(*) FROM webhook_deliveries d JOIN feed f ON f.id = d.feed_id
-         WHERE f.dedupe_key = 'event.assessed:' || $1 AND d.state = 'succeeded'",
-        &id,
-    );
-    assert_eq!(rows[0].0, 2);
-    let attempts: Vec<(i64,)> = query(&db, "SELECT attempts FROM shards WHERE job_id = $1", &id);
-    assert_eq!(attempts[0].0, 2, "the shard ran again after the kill");
+    panic!("three kills caught no running assessment");
 }

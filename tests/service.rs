@@ -1270,6 +1270,37 @@ fn every_error_is_a_problem_document(backend: Backend) {
             .starts_with("field.ground_motion"),
         "{body}"
     );
+    // A request's head beyond what is read: 414 and 431 as problem documents naming the
+    // size and the limit (hyper's own answers, beyond its larger buffers, have no body).
+    let long = format!("/v1/ground-motions?after={}", "a".repeat(9000));
+    let body = problem(c.get(s.url(&long)).send().unwrap(), 414);
+    assert!(
+        body["detail"].as_str().unwrap().contains("at most 8192"),
+        "{body}"
+    );
+    let body = problem(
+        c.get(s.url("/v1/ground-motions"))
+            .header("x-padding", "p".repeat(70_000))
+            .send()
+            .unwrap(),
+        431,
+    );
+    assert!(
+        body["detail"].as_str().unwrap().contains("65536 bytes"),
+        "{body}"
+    );
+    let mut many = c.get(s.url("/v1/ground-motions"));
+    for k in 0..150 {
+        many = many.header(format!("x-field-{k}"), "1");
+    }
+    let body = problem(many.send().unwrap(), 431);
+    assert!(
+        body["detail"]
+            .as_str()
+            .unwrap()
+            .contains("at most 100 fields"),
+        "{body}"
+    );
 }
 
 /// Every collection lists with the same cursor paging, jobs filter by state, kind and
@@ -2005,7 +2036,9 @@ fn a_sharded_study_survives_a_crash_with_every_run_once(backend: Backend) {
         assert!(start.elapsed() < Duration::from_secs(60));
         std::thread::sleep(Duration::from_millis(10));
     }
+    let pid = s.child.id();
     s.kill();
+    let interrupted = db.running_shards_after_kill(pid, &id);
     let s = Server::start(&db, &args);
     let done = loop {
         let job = study(&s);
@@ -2018,6 +2051,11 @@ fn a_sharded_study_survives_a_crash_with_every_run_once(backend: Backend) {
     assert_eq!(done["runs_done"], 500, "{done}");
     assert_eq!(done["shards"]["total"], 2);
     assert_eq!(done["shards"]["done"], 2);
+    // What the kill interrupted ran again (read from the database after it).
+    assert!(
+        interrupted > 0,
+        "the kill after 60 of 500 runs interrupted a shard"
+    );
     assert!(done["attempts"].as_i64().unwrap() >= 2, "{done}");
     let page = get_json(&c, &s, format!("/v1/studies/{id}/runs?limit=5000"));
     let runs: Vec<i64> = page["runs"]
@@ -2823,7 +2861,10 @@ fn a_deck_response_job_survives_a_crash(backend: Backend) {
         .unwrap()
         .to_owned();
     wait_for(&c, &s, &id, "running", Duration::from_secs(20));
+    let pid = s.child.id();
     s.kill();
+    // Read after the kill: a computation that had just been stored is not run again.
+    let interrupted = db.running_shards_after_kill(pid, &id) > 0;
     let s = Server::start(&db, &args);
     let start = Instant::now();
     let answer = loop {
@@ -2837,7 +2878,11 @@ fn a_deck_response_job_survives_a_crash(backend: Backend) {
         );
         std::thread::sleep(Duration::from_millis(100));
     };
-    assert!(answer["attempts"].as_i64().unwrap() >= 2, "{answer}");
+    if interrupted {
+        assert!(answer["attempts"].as_i64().unwrap() >= 2, "{answer}");
+    } else {
+        eprintln!("the computation had ended when the kill landed: nothing ran again");
+    }
     let response = get_json(&c, &s, answer["links"]["bridge_response"].as_str().unwrap());
     assert_eq!(response["bridge_response"]["id"], id.as_str());
     assert_eq!(response["bridge_response"]["steps"], 60_001);

@@ -169,8 +169,9 @@ struct ScaleOutArgs {
     /// shards run elsewhere this long after its last heartbeat (every third of it).
     #[arg(long, env = "QUAKEDRIVE_LEASE_S", default_value_t = 30.0)]
     lease_s: f64,
-    /// Starts of a shard after which a lost worker (expired lease) or a store failure
-    /// fails its job, with the last error.
+    /// Attempts of a shard that store no new run after which it fails its job, with the
+    /// last error: a lost worker (expired lease, or on the embedded database a crash
+    /// of the process), or a store failure. Attempts that stored runs do not count.
     #[arg(long, env = "QUAKEDRIVE_MAX_ATTEMPTS", default_value_t = 3)]
     max_attempts: u32,
     /// Runs per shard of a study (0: from the study's size, at least 256, at most about

@@ -126,6 +126,11 @@ pub fn simd_choice(name: &str) -> Result<Option<crate::sim::SimdLevel>, String> 
     }
 }
 
+/// What a process starting on a full disk says: it serves what is stored instead of not
+/// starting at all.
+const DISK_FULL_AT_START: &str = "the database's disk is full: serving reads; writes answer \
+    507 Insufficient Storage, and jobs wait, until space is freed";
+
 /// Runs the service until Ctrl-C or SIGTERM, then shuts down gracefully: stops taking
 /// requests and claiming jobs, gives running jobs the grace period to finish, interrupts
 /// and re-queues those still running after it, and returns.
@@ -152,10 +157,14 @@ pub async fn run(settings: Settings) -> Result<(), String> {
     if postgres_url.is_none() {
         // The embedded database has one process, this one: what the last one left
         // running runs again now, without waiting for the leases to expire.
-        let released = store
-            .release_all_running()
-            .await
-            .map_err(|e| e.to_string())?;
+        let released = match store.release_all_running().await {
+            Ok(released) => released,
+            Err(e) if store::is_disk_full(&e) => {
+                tracing::warn!("{DISK_FULL_AT_START}");
+                0
+            }
+            Err(e) => return Err(e.to_string()),
+        };
         if released > 0 {
             tracing::info!(
                 released,
@@ -176,6 +185,7 @@ pub async fn run(settings: Settings) -> Result<(), String> {
         (settings.lease_s * 1000.0) as i64,
         i64::from(settings.max_attempts.max(1)),
         std::time::Duration::from_secs_f64(settings.poll_s.clamp(0.05, 60.0)),
+        settings.workers,
     );
     let runs_jobs = settings.role != Role::Api;
     let example = Arc::new(
@@ -202,16 +212,12 @@ pub async fn run(settings: Settings) -> Result<(), String> {
         webhook_wake: Notify::new(),
     });
     if runs_jobs {
-        shared
-            .store
-            .register_worker(
-                &shared.identity.id,
-                &worker::hostname(),
-                std::process::id(),
-                settings.workers,
-            )
-            .await
-            .map_err(|e| format!("registering the worker: {e}"))?;
+        match shared.identity.register(&shared.store).await {
+            Ok(()) => {}
+            // Its heartbeat registers it once there is space.
+            Err(e) if store::is_disk_full(&e) => tracing::warn!("{DISK_FULL_AT_START}"),
+            Err(e) => return Err(format!("registering the worker: {e}")),
+        }
     }
     if let Some(url) = postgres_url {
         tokio::spawn(jobs::signals::listen(shared.clone(), url));

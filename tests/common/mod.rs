@@ -32,7 +32,7 @@ impl Server {
             .append(true)
             .open(db.server_log_path())
             .unwrap();
-        let mut child = Command::new(env!("CARGO_BIN_EXE_quakedrive"))
+        let child = Command::new(env!("CARGO_BIN_EXE_quakedrive"))
             .args(["serve", "--listen", "127.0.0.1:0"])
             .args(db.args())
             .args(extra)
@@ -40,6 +40,12 @@ impl Server {
             .stderr(log)
             .spawn()
             .expect("the binary starts");
+        Server::listening(child, &db.server_log_path())
+    }
+
+    /// A server process just spawned with its stdout piped, once it named its address
+    /// (its first line); if it ends instead, the panic shows the end of its `log`.
+    pub fn listening(mut child: Child, log: &Path) -> Server {
         let mut line = String::new();
         BufReader::new(child.stdout.take().unwrap())
             .read_line(&mut line)
@@ -47,7 +53,11 @@ impl Server {
         let base = line
             .trim()
             .strip_prefix("listening on ")
-            .expect("first line names the address")
+            .unwrap_or_else(|| {
+                let said = std::fs::read_to_string(log).unwrap_or_default();
+                let tail: Vec<&str> = said.lines().rev().take(5).collect();
+                panic!("the server did not start: {tail:?}")
+            })
             .to_owned();
         Server { child, base }
     }
@@ -158,6 +168,49 @@ impl Db {
     /// What the test's server processes wrote to stderr (their log), for failure messages.
     pub fn server_log(&self) -> String {
         std::fs::read_to_string(self.server_log_path()).unwrap_or_default()
+    }
+
+    /// After the test killed server process `pid` of this database: how many shards of
+    /// job `id` are still recorded as running. Those can no longer finish under that
+    /// process, so they must run again; a shard the test saw running before the kill may
+    /// have ended in between (a commit on its way). On PostgreSQL this first waits until
+    /// the process's sessions ended; a killed process's SQLite file is final.
+    pub fn running_shards_after_kill(&self, pid: u32, id: &str) -> i64 {
+        use sqlx::Connection;
+        let url = match &self.postgres {
+            Some((_, url)) => url.clone(),
+            None => format!(
+                "sqlite://{}",
+                self.path().join("quakedrive.sqlite").display()
+            ),
+        };
+        on_postgres(async {
+            sqlx::any::install_default_drivers();
+            let mut conn = sqlx::AnyConnection::connect(&url).await?;
+            let start = Instant::now();
+            while self.postgres.is_some() {
+                let sessions: i64 = sqlx::query_scalar(
+                    "SELECT COUNT(*) FROM pg_stat_activity WHERE application_name = $1",
+                )
+                .bind(format!("quakedrive-{pid}"))
+                .fetch_one(&mut conn)
+                .await?;
+                if sessions == 0 {
+                    break;
+                }
+                assert!(start.elapsed() < Duration::from_secs(30), "sessions left");
+                tokio::time::sleep(Duration::from_millis(10)).await;
+            }
+            let n = sqlx::query_scalar(
+                "SELECT COUNT(*) FROM shards WHERE job_id = $1 AND state = 'running'",
+            )
+            .bind(id)
+            .fetch_one(&mut conn)
+            .await?;
+            conn.close().await?;
+            Ok(n)
+        })
+        .expect("the database answers")
     }
 
     /// The server's flags for this database.

@@ -211,6 +211,7 @@ pub fn router(state: ApiState) -> Router {
             state.request_timeout,
         ))
         .layer(axum::middleware::map_response(error_as_problem))
+        .layer(axum::middleware::from_fn(head_limits))
         .layer(cors(&state.cors_origins))
         .layer(tower_http::trace::TraceLayer::new_for_http().make_span_with(request_span))
         .layer(tower_http::request_id::PropagateRequestIdLayer::x_request_id())
@@ -406,6 +407,45 @@ fn nul_in_json(value: &serde_json::Value, at: String) -> Option<String> {
         }),
         _ => None,
     }
+}
+
+/// The longest request target (path and query) read, in bytes; hyper's own limit, which
+/// answers without a body, is 64 KiB.
+pub const MAX_URI_BYTES: usize = 8 * 1024;
+/// The most header bytes (names, values and their separators) read; the connection's
+/// buffer ([`super::serve`]) holds 1 MiB, beyond which hyper answers 431 without a body.
+pub const MAX_HEADER_BYTES: usize = 64 * 1024;
+/// The most header fields read; hyper's own limit is set above it ([`super::serve`]).
+pub const MAX_HEADER_FIELDS: usize = 100;
+
+/// A request whose target or headers are larger than the service reads: 414 or 431 as a
+/// problem document naming the size and the limit, before anything else looks at it.
+async fn head_limits(request: axum::extract::Request, next: axum::middleware::Next) -> Response {
+    let target = request
+        .uri()
+        .path_and_query()
+        .map_or(0, |p| p.as_str().len());
+    if target > MAX_URI_BYTES {
+        return ApiError::UriTooLong(format!(
+            "the request target is {target} bytes; at most {MAX_URI_BYTES} are read \
+             (send long lists in a JSON body)"
+        ))
+        .into_response();
+    }
+    let headers = request.headers();
+    let bytes: usize = headers
+        .iter()
+        .map(|(name, value)| name.as_str().len() + value.len() + 4)
+        .sum();
+    if bytes > MAX_HEADER_BYTES || headers.len() > MAX_HEADER_FIELDS {
+        return ApiError::HeadersTooLarge(format!(
+            "the request has {} header fields of {bytes} bytes; at most {MAX_HEADER_FIELDS} \
+             fields of {MAX_HEADER_BYTES} bytes in all are read",
+            headers.len()
+        ))
+        .into_response();
+    }
+    next.run(request).await
 }
 
 /// Any path the API does not have: a problem document, as every error.

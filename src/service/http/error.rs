@@ -33,6 +33,15 @@ pub enum ApiError {
     /// 413: the request body is larger than the upload limit.
     #[error("{0}")]
     TooLarge(String),
+    /// 414: the request target (path and query) is longer than the service reads.
+    #[error("{0}")]
+    UriTooLong(String),
+    /// 431: the request's header fields are larger or more than the service reads.
+    #[error("{0}")]
+    HeadersTooLarge(String),
+    /// 507: the database's disk is full; nothing of the request was stored.
+    #[error("{0}")]
+    InsufficientStorage(String),
     /// 415: the body's media type is not one the endpoint reads.
     #[error("{0}")]
     UnsupportedMediaType(String),
@@ -69,7 +78,23 @@ fn problem_titled(status: StatusCode, title: &str, detail: String) -> Response {
 
 impl From<sqlx::Error> for ApiError {
     fn from(e: sqlx::Error) -> Self {
+        if crate::service::store::is_disk_full(&e) {
+            return ApiError::disk_full();
+        }
         ApiError::Internal(e.to_string())
+    }
+}
+
+impl ApiError {
+    /// 507 for a write the database could not make for lack of space. Its transaction
+    /// was rolled back, so nothing of the request is stored; reads go on.
+    pub fn disk_full() -> ApiError {
+        ApiError::InsufficientStorage(
+            "the database's disk is full: nothing of this request was stored; reads are \
+             served, and writes succeed again once space is freed (a server that had to \
+             start read-only on the full disk needs a restart then; see docs/deploy.md)"
+                .to_owned(),
+        )
     }
 }
 
@@ -87,6 +112,14 @@ impl IntoResponse for ApiError {
             ApiError::UnsupportedMediaType(_) => {
                 (StatusCode::UNSUPPORTED_MEDIA_TYPE, "Unsupported media type")
             }
+            ApiError::UriTooLong(_) => (StatusCode::URI_TOO_LONG, "URI too long"),
+            ApiError::HeadersTooLarge(_) => (
+                StatusCode::REQUEST_HEADER_FIELDS_TOO_LARGE,
+                "Request header fields too large",
+            ),
+            ApiError::InsufficientStorage(_) => {
+                (StatusCode::INSUFFICIENT_STORAGE, "Insufficient storage")
+            }
             ApiError::QueueFull(_) => (StatusCode::SERVICE_UNAVAILABLE, "Queue full"),
             ApiError::Overloaded(_) => (StatusCode::SERVICE_UNAVAILABLE, "Overloaded"),
             ApiError::Internal(e) => {
@@ -103,6 +136,7 @@ impl IntoResponse for ApiError {
         }
         let retry_after = match self {
             ApiError::QueueFull(_) => Some("5"),
+            ApiError::InsufficientStorage(_) => Some("60"),
             ApiError::Overloaded(_) => Some("1"),
             _ => None,
         };

@@ -160,8 +160,10 @@ fn merge_all_of(node: &mut serde_json::Value, schemas: &serde_json::Value) {
 /// The errors every operation can give, declared where the router adds them (a
 /// `#[openapi(modifiers)]` would run before the routes exist): under `/v1`, the key
 /// (`security` on the operation itself, which generated clients read, and 401); 400
-/// where there is a parameter or a body (a query or path that does not parse); 413 and
-/// 415 where there is a body; 503 everywhere (the server sheds load beyond its limits).
+/// where there is a parameter or a body (a query or path that does not parse); 408, 413
+/// and 415 where there is a body; 507 on every write (a full disk); 414, 431 and 503
+/// everywhere (the request's head is read with limits, the server sheds load beyond its
+/// limits).
 fn declare_common_errors(api: &mut utoipa::openapi::OpenApi) {
     use utoipa::openapi::security::SecurityRequirement;
     use utoipa::openapi::{Ref, RefOr};
@@ -187,13 +189,16 @@ fn declare_common_errors(api: &mut utoipa::openapi::OpenApi) {
     for (path, item) in api.paths.paths.iter_mut() {
         let secured = path.starts_with("/v1");
         let operations = [
-            item.get.as_mut(),
-            item.put.as_mut(),
-            item.post.as_mut(),
-            item.delete.as_mut(),
-            item.patch.as_mut(),
+            (item.get.as_mut(), false),
+            (item.put.as_mut(), true),
+            (item.post.as_mut(), true),
+            (item.delete.as_mut(), true),
+            (item.patch.as_mut(), true),
         ];
-        for op in operations.into_iter().flatten() {
+        for (op, writes) in operations
+            .into_iter()
+            .filter_map(|(op, writes)| Some((op?, writes)))
+        {
             let responses = &mut op.responses.responses;
             let mut add = |code: &str, name: &str| {
                 responses
@@ -212,11 +217,17 @@ fn declare_common_errors(api: &mut utoipa::openapi::OpenApi) {
                 add("400", "BadRequest");
             }
             if let Some(body) = &op.request_body {
+                add("408", "RequestTimeout");
                 add("413", "PayloadTooLarge");
                 if body.content.contains_key("application/json") {
                     add("415", "UnsupportedMediaType");
                 }
             }
+            if writes && secured {
+                add("507", "InsufficientStorage");
+            }
+            add("414", "UriTooLong");
+            add("431", "HeadersTooLarge");
             add("503", "Overloaded");
         }
     }
@@ -226,7 +237,11 @@ fn declare_common_errors(api: &mut utoipa::openapi::OpenApi) {
 const COMMON_ERRORS: &[(&str, u16, &str)] = &[
     ("BadRequest", 400, "A parameter, the path or the body is malformed or out of range; the problem names it"),
     ("Unauthorized", 401, "No API key, or an unknown, revoked or expired one"),
+    ("RequestTimeout", 408, "The body arrived slower than `--min-upload-rate-kib-s` (uploads) or the request took longer than `--request-timeout-s`"),
     ("PayloadTooLarge", 413, "The body is larger than the server accepts (2 MB for JSON, `--upload-limit-mib` for uploads)"),
+    ("UriTooLong", 414, "The path and query are longer than 8 KiB"),
+    ("HeadersTooLarge", 431, "The request's headers are more than 100 fields or 64 KiB"),
     ("UnsupportedMediaType", 415, "The body is not `application/json`"),
     ("Overloaded", 503, "The server is at its limit of requests, uploads or queued jobs; retry after `Retry-After` seconds"),
+    ("InsufficientStorage", 507, "The database's disk is full: nothing of the request was stored; retry after `Retry-After` seconds, once space is freed"),
 ];

@@ -69,8 +69,12 @@ pub async fn serve(
     shutdown: impl Future<Output = ()>,
 ) {
     let mut http = hyper::server::conn::http1::Builder::new();
+    // Room beyond the limits `api::head_limits` answers with a problem document: hyper
+    // answers what exceeds its own buffers with a bare status.
     http.timer(TokioTimer::new())
-        .header_read_timeout(limits.header_timeout);
+        .header_read_timeout(limits.header_timeout)
+        .max_buf_size(1 << 20)
+        .max_headers(4 * super::api::MAX_HEADER_FIELDS);
     let slots = Arc::new(Semaphore::new(limits.max_connections.max(1)));
     let graceful = GracefulShutdown::new();
     let mut shutdown = std::pin::pin!(shutdown);

@@ -6,9 +6,11 @@
 //! claimable shard (`FOR UPDATE SKIP LOCKED` on PostgreSQL, so concurrent claims never
 //! wait on each other nor take the same shard) and holds it under a lease that its
 //! heartbeat renews. A shard whose lease expired — its worker was killed, its machine
-//! lost or cut off — is claimable again, until it has been started `max_attempts` times;
-//! then the reaper fails the job, naming the lost worker. Results are keyed by run and
-//! written once (`ON CONFLICT DO NOTHING`), so a shard run twice stores nothing twice.
+//! lost or cut off — is claimable again, until `max_attempts` of its attempts ended
+//! without storing a new run; then the reaper fails the job, naming the lost worker. An
+//! attempt that stored runs is not held against the shard, so a long shard on workers
+//! that keep crashing still finishes. Results are keyed by run and written once
+//! (`ON CONFLICT DO NOTHING`), so a shard run twice stores nothing twice.
 //!
 //! Lease times are milliseconds on the database's clock, never a worker's, so machines
 //! with skewed clocks agree on who holds what.
@@ -164,8 +166,8 @@ impl Store {
     }
 
     /// Claims the oldest claimable shard for `worker`, under a lease of `lease_ms`:
-    /// a queued one, or one whose lease expired and that was started fewer than
-    /// `max_attempts` times. Marks its job running. (Shards of cancelled or ended jobs
+    /// a queued one, or one whose lease expired and fewer than `max_attempts` of whose
+    /// attempts (the lost one included) stored no new run. Marks its job running. (Shards of cancelled or ended jobs
     /// are retired when the job ends, so the claim need not look at the jobs; a cancel
     /// racing the claim is seen in the returned job.)
     pub async fn claim_shard(
@@ -180,16 +182,25 @@ impl Store {
             // Lock the chosen row; concurrent claims skip it instead of waiting.
             Backend::Postgres => "FOR UPDATE SKIP LOCKED",
         };
+        // SET reads the row as it was: a running shard found here lost its lease, and
+        // that attempt is counted before the new one starts.
         let sql = format!(
             "UPDATE shards SET state = 'running', attempts = attempts + 1, worker_id = $1,
-                 lease_expires_ms = {now} + $2
+                 lease_expires_ms = {now} + $2,
+                 fruitless_attempts = fruitless_attempts
+                     + CASE WHEN state = 'running' THEN {lost} ELSE 0 END,
+                 runs_at_claim = {stored}
              WHERE id = (
-                 SELECT id FROM shards
-                 WHERE state IN ('queued', 'running')
-                   AND (state = 'queued' OR (lease_expires_ms < {now} AND attempts < $3))
-                 ORDER BY id LIMIT 1 {lock})
+                 SELECT s.id FROM shards s
+                 WHERE s.state IN ('queued', 'running')
+                   AND (s.state = 'queued'
+                        OR (s.lease_expires_ms < {now} AND s.fruitless_attempts + {lost_s} < $3))
+                 ORDER BY s.id LIMIT 1 {lock})
              RETURNING id, job_id, shard_index, first_run, end_run, attempts",
-            now = self.now_ms()
+            now = self.now_ms(),
+            lost = fruitless("shards"),
+            lost_s = fruitless("s"),
+            stored = stored_runs("shards"),
         );
         let mut tx = self.pool().begin().await?;
         let Some(shard) = sqlx::query(&sql)
@@ -231,25 +242,42 @@ impl Store {
         Ok(Some(claim_from_row(&shard, job)))
     }
 
-    /// Renews the leases of `worker`'s running shards and its heartbeat; returns the
-    /// shards it still holds (one taken over by another worker, or stopped, is missing).
-    pub async fn heartbeat(&self, worker: &str, lease_ms: i64) -> Result<Vec<i64>, sqlx::Error> {
+    /// Renews `worker`'s heartbeat and the leases of the shards it is `running` (only
+    /// those: a shard whose end could not be recorded, the database being down, is left
+    /// to expire and be claimed again). Returns the shards it still holds (one taken
+    /// over by another worker, or stopped, is missing), and whether the worker's row
+    /// was there: the reaper removes a worker silent for a lease, which must then
+    /// register again.
+    pub async fn heartbeat(
+        &self,
+        worker: &str,
+        lease_ms: i64,
+        running: &[i64],
+    ) -> Result<(Vec<i64>, bool), sqlx::Error> {
         let now = self.now_ms();
-        let held = sqlx::query_scalar(&format!(
-            "UPDATE shards SET lease_expires_ms = {now} + $2
-             WHERE worker_id = $1 AND state = 'running' RETURNING id"
-        ))
-        .bind(worker)
-        .bind(lease_ms)
-        .fetch_all(self.pool())
-        .await?;
-        sqlx::query(&format!(
+        let held = if running.is_empty() {
+            Vec::new()
+        } else {
+            // Shard ids are integers of ours: no injection through the list.
+            let ids: Vec<String> = running.iter().map(i64::to_string).collect();
+            sqlx::query_scalar(&format!(
+                "UPDATE shards SET lease_expires_ms = {now} + $2
+                 WHERE worker_id = $1 AND state = 'running' AND id IN ({ids}) RETURNING id",
+                ids = ids.join(", ")
+            ))
+            .bind(worker)
+            .bind(lease_ms)
+            .fetch_all(self.pool())
+            .await?
+        };
+        let known = sqlx::query(&format!(
             "UPDATE workers SET heartbeat_ms = {now} WHERE id = $1"
         ))
         .bind(worker)
         .execute(self.pool())
-        .await?;
-        Ok(held)
+        .await?
+        .rows_affected();
+        Ok((held, known == 1))
     }
 
     /// The jobs of `worker`'s running shards that should stop: cancelled, or ended
@@ -340,7 +368,8 @@ impl Store {
     }
 
     /// A transient failure (the store failed mid-shard): the shard is queued again with
-    /// the error recorded, or, after `max_attempts` starts, the job fails with it.
+    /// the error recorded, or, when `max_attempts` of its attempts (this one included)
+    /// stored no new run, the job fails with it.
     pub async fn retry_shard(
         &self,
         claim: &Claim,
@@ -348,9 +377,24 @@ impl Store {
         error: &str,
         max_attempts: i64,
     ) -> Result<(), sqlx::Error> {
-        if claim.attempts >= max_attempts {
+        let fruitless_attempts: Option<i64> = sqlx::query_scalar(&format!(
+            "UPDATE shards SET fruitless_attempts = fruitless_attempts + {lost}
+             WHERE id = $1 AND worker_id = $2 AND state = 'running'
+             RETURNING fruitless_attempts",
+            lost = fruitless("shards")
+        ))
+        .bind(claim.shard_id)
+        .bind(worker)
+        .fetch_optional(self.pool())
+        .await?;
+        let Some(fruitless_attempts) = fruitless_attempts else {
+            // Not ours any more (its lease expired meanwhile).
+            return Ok(());
+        };
+        if fruitless_attempts >= max_attempts {
             let error = format!(
-                "shard {} (runs {}..{}) failed {} times; last error: {error}",
+                "shard {} (runs {}..{}) failed on attempt {}; {fruitless_attempts} of its attempts \
+                 stored no new run (--max-attempts {max_attempts}); last error: {error}",
                 claim.shard_index, claim.runs.start, claim.runs.end, claim.attempts
             );
             return self.fail_job(claim, worker, &error).await;
@@ -467,19 +511,28 @@ impl Store {
     }
 
     /// Cleans up after lost workers; any worker may run it, any number at once:
-    /// - shards whose lease expired after `max_attempts` starts fail, and their jobs;
+    /// - shards whose lease expired when `max_attempts` of their attempts (the lost one
+    ///   included) stored no new run fail, and their jobs;
     /// - cancelled jobs with no live shard end;
     /// - jobs whose shards are all done but whose end was not recorded succeed;
-    /// - shards of ended jobs stop being claimable; workers silent for a day are forgotten.
-    pub async fn reap(&self, max_attempts: i64) -> Result<Reaped, sqlx::Error> {
+    /// - shards of ended jobs stop being claimable;
+    /// - workers without a heartbeat for `lease_ms` are removed (their shards' leases
+    ///   have expired too), so that they no longer count as live.
+    pub async fn reap(&self, max_attempts: i64, lease_ms: i64) -> Result<Reaped, sqlx::Error> {
         let now = self.now_ms();
         let mut reaped = Reaped::default();
         let lost: Vec<(String, String)> = sqlx::query_as(&format!(
-            "UPDATE shards SET state = 'failed',
-                 error = 'its worker ' || COALESCE(worker_id, '?') || ' stopped renewing its lease (killed, or its machine lost) on attempt '
-                         || CAST(attempts AS TEXT) || ' of ' || CAST($1 AS TEXT) || '; given up'
-             WHERE state = 'running' AND lease_expires_ms < {now} AND attempts >= $1
-             RETURNING job_id, error"
+            "UPDATE shards SET state = 'failed', fruitless_attempts = fruitless_attempts + {lost},
+                 error = 'its worker ' || COALESCE(worker_id, '?')
+                         || ' stopped renewing its lease (killed, or its machine lost) on attempt '
+                         || CAST(attempts AS TEXT) || '; '
+                         || CAST(fruitless_attempts + {lost} AS TEXT)
+                         || ' of its attempts stored no new run (--max-attempts '
+                         || CAST($1 AS TEXT) || '); given up'
+             WHERE state = 'running' AND lease_expires_ms < {now}
+               AND fruitless_attempts + {lost} >= $1
+             RETURNING job_id, error",
+            lost = fruitless("shards")
         ))
         .bind(max_attempts)
         .fetch_all(self.pool())
@@ -518,25 +571,24 @@ impl Store {
         .execute(self.pool())
         .await?;
         sqlx::query(&format!(
-            "DELETE FROM workers WHERE heartbeat_ms < {now} - 86400000"
+            "DELETE FROM workers WHERE heartbeat_ms < {now} - $1"
         ))
+        .bind(lease_ms)
         .execute(self.pool())
         .await?;
         Ok(reaped)
     }
 
     /// On the embedded database, whose one process is starting: shards left running by
-    /// the previous (crashed) process are queued again at once instead of after their
-    /// lease. Returns how many.
+    /// the previous (crashed) process are claimable at once instead of after their
+    /// lease. Their leases are expired, not handed back, so that the crash counts as a
+    /// lost lease: a shard that crashes its process `max_attempts` times without
+    /// storing a run is given up instead of crashing every restart. Returns how many.
     pub async fn release_all_running(&self) -> Result<u64, sqlx::Error> {
-        let released = sqlx::query(
-            "UPDATE shards SET state = 'queued', lease_expires_ms = NULL WHERE state = 'running'",
-        )
-        .execute(self.pool())
-        .await?;
-        sqlx::query("UPDATE jobs SET state = 'queued' WHERE state = 'running'")
-            .execute(self.pool())
-            .await?;
+        let released =
+            sqlx::query("UPDATE shards SET lease_expires_ms = 0 WHERE state = 'running'")
+                .execute(self.pool())
+                .await?;
         Ok(released.rows_affected())
     }
 
@@ -560,6 +612,22 @@ impl Store {
         }
         Ok(counts)
     }
+}
+
+/// SQL: how many of the runs of the shard row `alias` are stored.
+fn stored_runs(alias: &str) -> String {
+    format!(
+        "(SELECT COUNT(*) FROM run_results r WHERE r.job_id = {alias}.job_id
+          AND r.run_index >= {alias}.first_run AND r.run_index < {alias}.end_run)"
+    )
+}
+
+/// SQL: 1 when the current attempt of the shard row `alias` stored no new run, else 0.
+fn fruitless(alias: &str) -> String {
+    format!(
+        "(CASE WHEN {stored} <= {alias}.runs_at_claim THEN 1 ELSE 0 END)",
+        stored = stored_runs(alias)
+    )
 }
 
 fn claim_from_row(row: &AnyRow, job: Job) -> Claim {

@@ -26,7 +26,8 @@ pub async fn listen(shared: Arc<Shared>, url: String) {
 }
 
 async fn listen_once(shared: &Shared, url: &str) -> Result<(), sqlx::Error> {
-    let mut listener = PgListener::connect(url).await?;
+    let url = crate::service::store::with_application_name(url);
+    let mut listener = PgListener::connect(&url).await?;
     listener
         .listen_all([
             channel::WORK,

@@ -66,15 +66,23 @@ pub struct WorkerIdentity {
     pub id: String,
     /// How long a claimed shard stays this process's without a heartbeat [ms].
     pub lease_ms: i64,
-    /// Starts of a shard after which a lost worker or a store failure fails its job.
+    /// Attempts of a shard that stored no new run after which a lost worker or a store
+    /// failure fails its job.
     pub max_attempts: i64,
     /// Idle workers look for work this often even without a notification.
     pub poll: Duration,
+    /// The solver threads it runs jobs on (shown in the `workers` table).
+    pub solver_threads: usize,
 }
 
 impl WorkerIdentity {
     /// A new identity for this process.
-    pub fn new(lease_ms: i64, max_attempts: i64, poll: Duration) -> WorkerIdentity {
+    pub fn new(
+        lease_ms: i64,
+        max_attempts: i64,
+        poll: Duration,
+        solver_threads: usize,
+    ) -> WorkerIdentity {
         let host = hostname();
         let random = uuid::Uuid::new_v4().simple().to_string();
         WorkerIdentity {
@@ -82,7 +90,20 @@ impl WorkerIdentity {
             lease_ms,
             max_attempts,
             poll,
+            solver_threads,
         }
+    }
+
+    /// Announces this process in the `workers` table (or renews its row).
+    pub async fn register(&self, store: &Store) -> Result<(), sqlx::Error> {
+        store
+            .register_worker(
+                &self.id,
+                &hostname(),
+                std::process::id(),
+                self.solver_threads,
+            )
+            .await
     }
 
     /// How often leases are renewed: a third of the lease, so that two missed
@@ -136,6 +157,11 @@ impl Running {
 
     fn remove(&self, shard_id: i64) {
         self.lock().remove(&shard_id);
+    }
+
+    /// The shards running here.
+    fn ids(&self) -> Vec<i64> {
+        self.lock().keys().copied().collect()
     }
 
     /// Stops every shard of `job_id` running here (it was cancelled or failed).
@@ -287,12 +313,23 @@ pub async fn heartbeat(shared: Arc<Shared>) {
     loop {
         tick.tick().await;
         let since = Instant::now();
+        let running = shared.running.ids();
         match shared
             .store
-            .heartbeat(&identity.id, identity.lease_ms)
+            .heartbeat(&identity.id, identity.lease_ms, &running)
             .await
         {
-            Ok(held) => shared.running.keep_only(&held, since),
+            Ok((held, known)) => {
+                shared.running.keep_only(&held, since);
+                if !known {
+                    // Silent for a lease (the database was unreachable, or this process
+                    // stalled), it was removed; what it still holds it keeps.
+                    tracing::warn!(worker = %identity.id, "this worker was removed after a lease without a heartbeat; registering again");
+                    if let Err(e) = identity.register(&shared.store).await {
+                        tracing::warn!(error = %e, "registering the worker again failed");
+                    }
+                }
+            }
             Err(e) => tracing::warn!(error = %e, "renewing the leases failed"),
         }
         match shared.store.jobs_to_stop(&identity.id).await {
@@ -309,7 +346,11 @@ pub async fn heartbeat(shared: Arc<Shared>) {
             }
             Err(e) => tracing::warn!(error = %e, "looking for unrecorded events failed"),
         }
-        match shared.store.reap(identity.max_attempts).await {
+        match shared
+            .store
+            .reap(identity.max_attempts, identity.lease_ms)
+            .await
+        {
             Ok(r) if r != Default::default() => tracing::info!(?r, "reaped"),
             Ok(_) => {}
             Err(e) => tracing::warn!(error = %e, "reaping failed"),

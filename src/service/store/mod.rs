@@ -183,6 +183,41 @@ fn redact(url: &str) -> String {
     }
 }
 
+/// Whether a database error is a full disk: SQLite's `SQLITE_FULL` (13, "database or
+/// disk is full"), PostgreSQL's `disk_full` (53100), or the file system's `ENOSPC`.
+///
+/// Also SQLite's `SQLITE_IOERR_SHMSIZE` (4874: no room for the WAL's index when a
+/// connection opens) and `SQLITE_READONLY` (8), which is what a store opened read-only
+/// because of a full disk answers a write.
+pub fn is_disk_full(e: &sqlx::Error) -> bool {
+    match e {
+        sqlx::Error::Database(db) => {
+            matches!(db.code().as_deref(), Some("13" | "4874" | "8" | "53100"))
+                || db.message().contains("database or disk is full")
+        }
+        sqlx::Error::Io(io) => io.kind() == std::io::ErrorKind::StorageFull,
+        _ => false,
+    }
+}
+
+/// A PostgreSQL URL with `application_name=quakedrive-PID` unless it names one, so that
+/// `pg_stat_activity` tells which process holds a session (an operator's question, and a
+/// test's: a killed process's sessions have ended once none of that name is left).
+pub fn with_application_name(url: &str) -> String {
+    let query = url.split_once('?').map_or("", |(_, q)| q);
+    if query
+        .split('&')
+        .any(|pair| pair.starts_with("application_name="))
+    {
+        return url.to_owned();
+    }
+    let separator = if url.contains('?') { '&' } else { '?' };
+    format!(
+        "{url}{separator}application_name=quakedrive-{}",
+        std::process::id()
+    )
+}
+
 /// The database engine behind a store.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Backend {
@@ -230,7 +265,7 @@ impl Store {
         max_connections: Option<u32>,
     ) -> Result<Store, String> {
         sqlx::any::install_default_drivers();
-        let url = match database {
+        let mut url = match database {
             Database::SqliteDir(dir) => {
                 std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
                 format!(
@@ -241,6 +276,7 @@ impl Store {
             Database::Url(url) => url.clone(),
         };
         let backend = if url.starts_with("postgres://") || url.starts_with("postgresql://") {
+            url = with_application_name(&url);
             Backend::Postgres
         } else if url.starts_with("sqlite:") {
             Backend::Sqlite
@@ -250,33 +286,23 @@ impl Store {
                 redact(&url)
             ));
         };
-        let pool = AnyPoolOptions::new()
-            .max_connections(match backend {
-                Backend::Sqlite => 8,
-                Backend::Postgres => max_connections.unwrap_or(16).max(2),
-            })
-            .acquire_timeout(std::time::Duration::from_secs(10))
-            .after_connect(move |conn, _| {
-                Box::pin(async move {
-                    if backend == Backend::Sqlite {
-                        // WAL with NORMAL sync is durable across process crashes (the
-                        // case that matters here); FULL would also survive power loss
-                        // at a large write cost.
-                        for pragma in [
-                            "PRAGMA journal_mode = WAL",
-                            "PRAGMA synchronous = NORMAL",
-                            "PRAGMA foreign_keys = ON",
-                            "PRAGMA busy_timeout = 5000",
-                        ] {
-                            sqlx::Executor::execute(&mut *conn, pragma).await?;
-                        }
-                    }
-                    Ok(())
-                })
-            })
-            .connect(&url)
+        // The pool retries a failing connection until its timeout and then reports only
+        // the timeout: one connection first says why. It stays open until the pool's
+        // are, so that its closing (the last connection) does not remove the WAL's index.
+        let probe = match database {
+            Database::SqliteDir(dir) => match probe_sqlite(&url).await {
+                Ok(probe) => Some(probe),
+                Err(e) if is_disk_full(&e) && log_is_empty(dir) => {
+                    return Store::open_read_only(dir, database).await;
+                }
+                Err(e) => return Err(format!("{}: {e}", database.describe())),
+            },
+            Database::Url(_) => None,
+        };
+        let pool = connect(&url, backend, max_connections)
             .await
             .map_err(|e| format!("{}: {e}", database.describe()))?;
+        drop(probe);
         let migrated = match backend {
             Backend::Sqlite => sqlx::migrate!("migrations/sqlite").run(&pool).await,
             Backend::Postgres => sqlx::migrate!("migrations/postgres").run(&pool).await,
@@ -285,6 +311,97 @@ impl Store {
         Ok(Store { pool, backend })
     }
 
+    /// The embedded database on a disk too full to open it for writing (SQLite needs
+    /// room for the WAL's index): opened immutable and read-only, so that what is
+    /// stored is served; every write answers 507 until the process is restarted with
+    /// space. Only when the write-ahead log is empty, so the database file holds every
+    /// commit (SQLite removes the index only after checkpointing the whole log).
+    async fn open_read_only(dir: &std::path::Path, database: &Database) -> Result<Store, String> {
+        let file = dir.join("quakedrive.sqlite");
+        let url = format!("sqlite://{}?mode=ro&immutable=true", file.display());
+        let pool = AnyPoolOptions::new()
+            .max_connections(8)
+            .connect(&url)
+            .await
+            .map_err(|e| format!("{}: {e}", database.describe()))?;
+        let applied: i64 =
+            sqlx::query_scalar("SELECT COUNT(*) FROM _sqlx_migrations WHERE success = 1")
+                .fetch_one(&pool)
+                .await
+                .map_err(|e| format!("{}: {e}", database.describe()))?;
+        let known = sqlx::migrate!("migrations/sqlite").iter().count() as i64;
+        if applied != known {
+            return Err(format!(
+                "{}: the disk is full and the database needs {} migrations: free space first",
+                database.describe(),
+                known - applied
+            ));
+        }
+        tracing::warn!(
+            "the database's disk is full and the database could not be opened for writing: \
+             serving it read-only; restart once space is freed"
+        );
+        Ok(Store {
+            pool,
+            backend: Backend::Sqlite,
+        })
+    }
+}
+
+/// A connection to the embedded database that has read it in WAL mode.
+async fn probe_sqlite(url: &str) -> Result<sqlx::AnyConnection, sqlx::Error> {
+    use sqlx::Connection;
+    let mut connection = sqlx::AnyConnection::connect(url).await?;
+    sqlx::query("PRAGMA journal_mode = WAL")
+        .execute(&mut connection)
+        .await?;
+    sqlx::query("SELECT COUNT(*) FROM sqlite_master")
+        .execute(&mut connection)
+        .await?;
+    Ok(connection)
+}
+
+/// Whether the embedded database in `dir` has nothing in its write-ahead log.
+fn log_is_empty(dir: &std::path::Path) -> bool {
+    std::fs::metadata(dir.join("quakedrive.sqlite-wal")).map_or(true, |m| m.len() == 0)
+}
+
+/// A pool on `url`: at most `max_connections` to PostgreSQL (default 16), 8 to SQLite
+/// in WAL mode.
+async fn connect(
+    url: &str,
+    backend: Backend,
+    max_connections: Option<u32>,
+) -> Result<AnyPool, sqlx::Error> {
+    AnyPoolOptions::new()
+        .max_connections(match backend {
+            Backend::Sqlite => 8,
+            Backend::Postgres => max_connections.unwrap_or(16).max(2),
+        })
+        .acquire_timeout(std::time::Duration::from_secs(10))
+        .after_connect(move |conn, _| {
+            Box::pin(async move {
+                if backend == Backend::Sqlite {
+                    // WAL with NORMAL sync is durable across process crashes (the
+                    // case that matters here); FULL would also survive power loss
+                    // at a large write cost.
+                    for pragma in [
+                        "PRAGMA journal_mode = WAL",
+                        "PRAGMA synchronous = NORMAL",
+                        "PRAGMA foreign_keys = ON",
+                        "PRAGMA busy_timeout = 5000",
+                    ] {
+                        sqlx::Executor::execute(&mut *conn, pragma).await?;
+                    }
+                }
+                Ok(())
+            })
+        })
+        .connect(url)
+        .await
+}
+
+impl Store {
     /// The database engine.
     pub fn backend(&self) -> Backend {
         self.backend
