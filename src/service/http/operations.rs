@@ -27,14 +27,23 @@ pub async fn healthz() -> &'static str {
         (status = 503, description = "Not ready: the database does not answer or no worker of this process is alive", body = Readiness, example = json!({"ready": false, "role": "all", "database": false, "workers": 2, "workers_live": 0})),
     ))]
 pub async fn readyz(State(state): State<ApiState>) -> Response {
-    let database = state.shared.store.ping().await;
-    let workers = state.shared.alive.load(Ordering::SeqCst);
-    let live = state
-        .shared
-        .store
-        .live_workers(state.shared.identity.lease_ms)
+    // A database that is down makes the pool retry its connection for its whole acquire
+    // timeout; readiness answers within a bounded time instead.
+    let within = std::time::Duration::from_secs(2);
+    let store = &state.shared.store;
+    let database = tokio::time::timeout(within, store.ping())
         .await
-        .map_or(0, |(n, _)| n);
+        .unwrap_or(false);
+    let workers = state.shared.alive.load(Ordering::SeqCst);
+    let live = if database {
+        tokio::time::timeout(within, store.live_workers(state.shared.identity.lease_ms))
+            .await
+            .ok()
+            .and_then(Result::ok)
+            .map_or(0, |(n, _)| n)
+    } else {
+        0
+    };
     let ready = database && (state.role == crate::service::Role::Api || workers > 0);
     let status = if ready {
         StatusCode::OK

@@ -293,22 +293,50 @@ impl Store {
         .await
     }
 
-    /// The shard is done; the job succeeds when it was its last. Returns the job when
-    /// that happened. Changes nothing if `worker` no longer holds the shard.
+    /// The shard is done — if every one of its runs is found stored; the job succeeds
+    /// when it was its last. Returns the job when that happened. Changes nothing if
+    /// `worker` no longer holds the shard.
+    ///
+    /// Runs are stored without waiting for the disk (`Store::put_run`): a crash of
+    /// PostgreSQL loses the last of them while their worker, reconnected, carries on
+    /// and finishes. Such a shard is queued again instead, and the runs lost are run
+    /// again (not counted against `max_attempts`: this attempt stored runs).
     pub async fn complete_shard(
         &self,
         claim: &Claim,
         worker: &str,
     ) -> Result<Option<Job>, sqlx::Error> {
         let mut tx = self.pool().begin().await?;
-        sqlx::query(
+        let done = sqlx::query(&format!(
             "UPDATE shards SET state = 'done', lease_expires_ms = NULL
-             WHERE id = $1 AND worker_id = $2 AND state = 'running'",
-        )
+             WHERE id = $1 AND worker_id = $2 AND state = 'running'
+               AND {stored} >= end_run - first_run",
+            stored = stored_runs("shards")
+        ))
         .bind(claim.shard_id)
         .bind(worker)
         .execute(&mut *tx)
-        .await?;
+        .await?
+        .rows_affected();
+        if done == 0 {
+            let requeued = sqlx::query(
+                "UPDATE shards SET state = 'queued', lease_expires_ms = NULL,
+                     error = 'runs found missing at its end (the database lost commits in a crash); run again'
+                 WHERE id = $1 AND worker_id = $2 AND state = 'running'",
+            )
+            .bind(claim.shard_id)
+            .bind(worker)
+            .execute(&mut *tx)
+            .await?
+            .rows_affected();
+            if requeued == 1 {
+                tracing::warn!(job = %claim.job.id, shard = claim.shard_index,
+                    "runs of a finished shard are missing (the database lost commits): it runs again");
+                self.notify(&mut *tx, channel::WORK, "").await?;
+            }
+            tx.commit().await?;
+            return Ok(None);
+        }
         self.notify(&mut *tx, channel::CHANGE, &claim.job.id)
             .await?;
         tx.commit().await?;

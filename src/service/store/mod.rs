@@ -567,10 +567,11 @@ impl Store {
     ) -> Result<(), sqlx::Error> {
         let mut tx = self.pool.begin().await?;
         if self.backend == Backend::Postgres {
-            // A run's rows need not reach the disk before the worker goes on: the job's
-            // final state is committed synchronously after them (flushing them too), and
-            // a job whose end was not recorded is run again after a crash. This saves one
-            // WAL flush per run, which under load is what status reads wait behind.
+            // A run's rows need not reach the disk before the worker goes on: a crash of
+            // PostgreSQL may lose them while the worker carries on, but a shard is marked
+            // done only when every one of its runs is found stored (`complete_shard`,
+            // committed synchronously), so lost runs run again. This saves one WAL flush
+            // per run, which under load is what status reads wait behind.
             sqlx::query("SET LOCAL synchronous_commit = off")
                 .execute(&mut *tx)
                 .await?;
@@ -644,7 +645,7 @@ impl Store {
     ) -> Result<(), sqlx::Error> {
         let mut tx = self.pool.begin().await?;
         if self.backend == Backend::Postgres {
-            // As in `put_run`: the job's final state is committed synchronously after.
+            // As in `put_run`: the shard's end checks that every run is stored.
             sqlx::query("SET LOCAL synchronous_commit = off")
                 .execute(&mut *tx)
                 .await?;
