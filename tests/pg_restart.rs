@@ -180,12 +180,11 @@ fn a_study_completes_through_a_crash_of_postgresql() {
     let s = start_server(&cluster.url(), files.path());
     let c = client();
     // 500 whole runs in 10 shards of 50 on the scalar solver: seconds of work.
-    let body = json!({"fields": ["example"], "sweeps": [{
-        "vehicles": ["car", "bus"],
-        "speeds_m_s": {"from": 0, "to": 24, "step": 1},
-        "origins": {"chainages_m": [0, 10, 20, 30, 40, 50, 60, 70, 80, 90]},
-    }], "duration_s": 12, "measures": "whole_run"});
-    let r = c.post(s.url("/v1/studies")).json(&body).send().unwrap();
+    let r = c
+        .post(s.url("/v1/studies"))
+        .json(&common::study_500())
+        .send()
+        .unwrap();
     assert_eq!(r.status().as_u16(), 202);
     let id = r.json::<Value>().unwrap()["id"]
         .as_str()

@@ -12,7 +12,7 @@ mod common;
 
 use std::time::{Duration, Instant};
 
-use common::{client, get_json, on_postgres, Backend, Db, Server};
+use common::{client, get_json, on_postgres, study_500, Backend, Db, Server};
 use quakedrive::example::example_field;
 use quakedrive::sim::{simulate, Origin, Preset, Scenario, SolverOptions, VehicleParams};
 use reqwest::blocking::Client;
@@ -37,20 +37,6 @@ const WORKER: &[&str] = &[
 
 /// An API process cutting studies into shards of 20 runs.
 const API: &[&str] = &["--role", "api", "--shard-runs", "20"];
-
-/// 2 vehicles x 25 speeds x 10 origins = 500 runs, 25 shards of 20.
-fn study_500() -> Value {
-    json!({
-        "fields": ["example"],
-        "sweeps": [{
-            "vehicles": ["car", "bus"],
-            "speeds_m_s": {"from": 0, "to": 24, "step": 1},
-            "origins": {"chainages_m": [0, 10, 20, 30, 40, 50, 60, 70, 80, 90]},
-        }],
-        "duration_s": 12,
-        "measures": "whole_run",
-    })
-}
 
 fn submit_study(c: &Client, api: &Server, body: &Value) -> String {
     let r = c.post(api.url("/v1/studies")).json(body).send().unwrap();

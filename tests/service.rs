@@ -2019,12 +2019,11 @@ fn a_sharded_study_survives_a_crash_with_every_run_once(backend: Backend) {
     let args = ["--shard-runs", "250", "--lease-s", "2", "--simd", "off"];
     let s = Server::start(&db, &args);
     let c = client();
-    let body = json!({"fields": ["example"], "sweeps": [{
-        "vehicles": ["car", "bus"],
-        "speeds_m_s": {"from": 0, "to": 24, "step": 1},
-        "origins": {"chainages_m": [0, 10, 20, 30, 40, 50, 60, 70, 80, 90]},
-    }], "duration_s": 12, "measures": "whole_run"});
-    let r = c.post(s.url("/v1/studies")).json(&body).send().unwrap();
+    let r = c
+        .post(s.url("/v1/studies"))
+        .json(&common::study_500())
+        .send()
+        .unwrap();
     assert_eq!(r.status().as_u16(), 202);
     let id = r.json::<Value>().unwrap()["id"]
         .as_str()

@@ -468,3 +468,18 @@ pub fn traffic(n: usize) -> Value {
         .collect();
     serde_json::json!({ "vehicles": vehicles })
 }
+
+/// The crash tests' study: 2 vehicles x 25 speeds x 10 origins = 500 whole runs of 12 s
+/// on the bundled example (about a second of work per 100 runs on the scalar solver).
+pub fn study_500() -> Value {
+    serde_json::json!({
+        "fields": ["example"],
+        "sweeps": [{
+            "vehicles": ["car", "bus"],
+            "speeds_m_s": {"from": 0, "to": 24, "step": 1},
+            "origins": {"chainages_m": [0, 10, 20, 30, 40, 50, 60, 70, 80, 90]},
+        }],
+        "duration_s": 12,
+        "measures": "whole_run",
+    })
+}
