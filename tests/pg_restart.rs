@@ -180,16 +180,7 @@ fn a_study_completes_through_a_crash_of_postgresql() {
     let s = start_server(&cluster.url(), files.path());
     let c = client();
     // 500 whole runs in 10 shards of 50 on the scalar solver: seconds of work.
-    let r = c
-        .post(s.url("/v1/studies"))
-        .json(&common::study_500())
-        .send()
-        .unwrap();
-    assert_eq!(r.status().as_u16(), 202);
-    let id = r.json::<Value>().unwrap()["id"]
-        .as_str()
-        .unwrap()
-        .to_owned();
+    let id = common::submit_study_500(&c, &s);
     let study = || get_study(&c, &s, &id);
     let start = Instant::now();
     while study()["runs_done"].as_i64().unwrap() < 50 {

@@ -12,14 +12,14 @@ mod common;
 
 use std::time::{Duration, Instant};
 
-use common::{client, get_json, on_postgres, study_500, Backend, Db, Server};
+use common::{client, get_json, on_postgres, submit_study_500, Backend, Db, Server};
 use quakedrive::example::example_field;
 use quakedrive::sim::{simulate, Origin, Preset, Scenario, SolverOptions, VehicleParams};
 use reqwest::blocking::Client;
 use serde_json::{json, Value};
 
 /// Leases short enough that a killed worker's shards move on within seconds. The scalar
-/// solver, with [`study_500`]'s whole runs: shards long enough (a third of a second for 100
+/// solver, with `common::study_500`'s whole runs: shards long enough (a third of a second for 100
 /// runs) that the kills and cancellations below land while they run; the batch solver is
 /// 4-6 times faster (the service tests run it on both engines).
 const WORKER: &[&str] = &[
@@ -37,14 +37,6 @@ const WORKER: &[&str] = &[
 
 /// An API process cutting studies into shards of 20 runs.
 const API: &[&str] = &["--role", "api", "--shard-runs", "20"];
-
-fn submit_study(c: &Client, api: &Server, body: &Value) -> String {
-    let r = c.post(api.url("/v1/studies")).json(body).send().unwrap();
-    assert_eq!(r.status().as_u16(), 202);
-    let job: Value = r.json().unwrap();
-    assert_eq!(job["runs_total"], 500);
-    job["id"].as_str().unwrap().to_owned()
-}
 
 /// A query on the test's database.
 fn query<T: Send + Unpin + for<'r> sqlx::FromRow<'r, sqlx::postgres::PgRow>>(
@@ -234,7 +226,7 @@ fn one_api_and_three_workers_complete_a_500_run_study_through_a_worker_kill() {
     let ready = get_json(&c, &api, "/readyz");
     assert_eq!(ready["ready"], true, "{ready}");
     assert_eq!(ready["role"], "api");
-    let id = submit_study(&c, &api, &study_500());
+    let id = submit_study_500(&c, &api);
 
     // Mid-study: kill (SIGKILL, no clean-up) a worker that holds a shard. What it held
     // is read after the kill; a kill that caught it between two shards (or just as it
@@ -294,7 +286,7 @@ fn workers_carry_on_without_the_api_and_everything_survives_a_restart() {
     let w1 = Server::start(&db, WORKER);
     let w2 = Server::start(&db, WORKER);
     let c = client();
-    let first = submit_study(&c, &api, &study_500());
+    let first = submit_study_500(&c, &api);
     wait_for_runs(&db, &first, 20);
     api.kill();
     // No API: the workers finish the study.
@@ -303,7 +295,7 @@ fn workers_carry_on_without_the_api_and_everything_survives_a_restart() {
     // A new API reads it; a second study is cut off mid-way by killing every process.
     let api = Server::start(&db, API);
     let before = assert_every_run_once(&c, &api, &db, &first, 25);
-    let second = submit_study(&c, &api, &study_500());
+    let second = submit_study_500(&c, &api);
     wait_for_runs(&db, &second, 60);
     for s in [api, w1, w2] {
         s.kill();
@@ -331,7 +323,7 @@ fn cancelling_reaches_workers_in_other_processes_within_a_second() {
     let _w1 = Server::start(&db, WORKER);
     let _w2 = Server::start(&db, WORKER);
     let c = client();
-    let id = submit_study(&c, &api, &study_500());
+    let id = submit_study_500(&c, &api);
     wait_for_runs(&db, &id, 20);
     let asked = Instant::now();
     let r = c
@@ -375,7 +367,7 @@ fn a_shard_whose_workers_keep_being_killed_finishes_while_they_store_runs() {
         .collect();
     let mut workers = vec![Some(Server::start(&db, &once))];
     let c = client();
-    let id = submit_study(&c, &api, &study_500());
+    let id = submit_study_500(&c, &api);
     let (mut caught, mut stored) = (0, 0);
     for runs in [1, 120, 240] {
         // New runs since the last kill: the holder now is the replacement, and the

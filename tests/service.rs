@@ -2019,16 +2019,7 @@ fn a_sharded_study_survives_a_crash_with_every_run_once(backend: Backend) {
     let args = ["--shard-runs", "250", "--lease-s", "2", "--simd", "off"];
     let s = Server::start(&db, &args);
     let c = client();
-    let r = c
-        .post(s.url("/v1/studies"))
-        .json(&common::study_500())
-        .send()
-        .unwrap();
-    assert_eq!(r.status().as_u16(), 202);
-    let id = r.json::<Value>().unwrap()["id"]
-        .as_str()
-        .unwrap()
-        .to_owned();
+    let id = common::submit_study_500(&c, &s);
     let study = |s: &Server| get_json(&c, s, format!("/v1/studies/{id}"));
     let start = Instant::now();
     while study(&s)["runs_done"].as_i64().unwrap() < 60 {

@@ -469,6 +469,19 @@ pub fn traffic(n: usize) -> Value {
     serde_json::json!({ "vehicles": vehicles })
 }
 
+/// Submits [`study_500`] to `s`; its job id.
+pub fn submit_study_500(c: &Client, s: &Server) -> String {
+    let r = c
+        .post(s.url("/v1/studies"))
+        .json(&study_500())
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 202);
+    let job: Value = r.json().unwrap();
+    assert_eq!(job["runs_total"], 500);
+    job["id"].as_str().unwrap().to_owned()
+}
+
 /// The crash tests' study: 2 vehicles x 25 speeds x 10 origins = 500 whole runs of 12 s
 /// on the bundled example (about a second of work per 100 runs on the scalar solver).
 pub fn study_500() -> Value {
