@@ -167,9 +167,9 @@ impl Store {
 
     /// Claims the oldest claimable shard for `worker`, under a lease of `lease_ms`:
     /// a queued one, or one whose lease expired and fewer than `max_attempts` of whose
-    /// attempts (the lost one included) stored no new run. Marks its job running. (Shards of cancelled or ended jobs
-    /// are retired when the job ends, so the claim need not look at the jobs; a cancel
-    /// racing the claim is seen in the returned job.)
+    /// attempts (the lost one included) stored no new run. Marks its job running.
+    /// (Shards of cancelled or ended jobs are retired when the job ends, so the claim
+    /// need not look at the jobs; a cancel racing the claim is seen in the returned job.)
     pub async fn claim_shard(
         &self,
         worker: &str,
