@@ -6,6 +6,7 @@
 //! `docs/model.md` maps every equation of the paper to the code.
 #![warn(missing_docs)]
 
+pub mod bounds;
 pub mod cli;
 pub mod example;
 pub mod input;

@@ -83,20 +83,26 @@ impl Filter {
     }
 
     fn check(&self) -> Result<(), SynthError> {
-        let positive = |name: &str, v: f64| {
-            if v.is_finite() && v > 0.0 {
+        use crate::bounds as b;
+        let bounded = |name: &str, v: f64| {
+            let range = if name.starts_with('f') {
+                b::SOIL_FREQUENCY_HZ
+            } else {
+                b::SOIL_DAMPING_RATIO
+            };
+            if range.contains(v) {
                 Ok(())
             } else {
                 Err(invalid(
                     &format!("filter.{name}"),
-                    format!("{v}: give a positive number"),
+                    format!("{}: give a value in {range}", b::Number(v)),
                 ))
             }
         };
         match *self {
             Filter::KanaiTajimi { f_g_hz, zeta_g } => {
-                positive("f_g_hz", f_g_hz)?;
-                positive("zeta_g", zeta_g)
+                bounded("f_g_hz", f_g_hz)?;
+                bounded("zeta_g", zeta_g)
             }
             Filter::CloughPenzien {
                 f_g_hz,
@@ -104,10 +110,10 @@ impl Filter {
                 f_f_hz,
                 zeta_f,
             } => {
-                positive("f_g_hz", f_g_hz)?;
-                positive("zeta_g", zeta_g)?;
-                positive("f_f_hz", f_f_hz)?;
-                positive("zeta_f", zeta_f)
+                bounded("f_g_hz", f_g_hz)?;
+                bounded("zeta_g", zeta_g)?;
+                bounded("f_f_hz", f_f_hz)?;
+                bounded("zeta_f", zeta_f)
             }
         }
     }
@@ -170,14 +176,17 @@ impl Envelope {
     fn check(&self, duration: f64) -> Result<(), SynthError> {
         match *self {
             Envelope::SaragoniHart { epsilon, eta } => {
-                if !(epsilon > 0.0 && epsilon < 1.0) {
-                    return Err(invalid(
-                        "envelope.epsilon",
-                        format!("{epsilon}: give 0 to 1"),
-                    ));
-                }
-                if !(eta > 0.0 && eta < 1.0) {
-                    return Err(invalid("envelope.eta", format!("{eta}: give 0 to 1")));
+                use crate::bounds as b;
+                for (field, value, range) in [
+                    ("envelope.epsilon", epsilon, b::ENVELOPE_PEAK_AT),
+                    ("envelope.eta", eta, b::ENVELOPE_END_VALUE),
+                ] {
+                    if !range.contains(value) {
+                        return Err(invalid(
+                            field,
+                            format!("{}: give a value in {range}", b::Number(value)),
+                        ));
+                    }
                 }
             }
             Envelope::Trapezoidal {
@@ -341,17 +350,30 @@ fn check_target(t: &TargetSpectrum) -> Result<(), SynthError> {
             "give at least two periods and one sa_m_s2 per period",
         ));
     }
+    use crate::bounds as b;
     let increasing = t.periods_s.windows(2).all(|w| w[1] > w[0]);
-    if !increasing || t.periods_s[0].partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+    if !increasing
+        || !t
+            .periods_s
+            .iter()
+            .all(|&p| b::SPECTRAL_PERIOD_S.contains(p))
+    {
         return Err(invalid(
             "match_spectrum.periods_s",
-            "give positive periods in increasing order",
+            format!(
+                "give periods in increasing order, each in {}",
+                b::SPECTRAL_PERIOD_S
+            ),
         ));
     }
-    if t.sa_m_s2.iter().any(|s| !(s.is_finite() && *s > 0.0)) {
+    if !t
+        .sa_m_s2
+        .iter()
+        .all(|&s| b::SPECTRAL_ACCEL_M_S2.contains(s))
+    {
         return Err(invalid(
             "match_spectrum.sa_m_s2",
-            "give positive spectral accelerations",
+            format!("give spectral accelerations in {}", b::SPECTRAL_ACCEL_M_S2),
         ));
     }
     Ok(())

@@ -618,7 +618,7 @@ fn the_files_presets_writes_and_the_services_vehicle_bodies_are_vehicles() {
             "--speed",
             "14",
             "--duration",
-            "2",
+            "6",
         ])
     };
     let bus = json(&run(&format!("{}#bus", list.display())));

@@ -232,3 +232,115 @@ fn every_example_validates_against_its_schema() {
     );
     assert!(checked >= 20, "only {checked} examples");
 }
+
+/// Indices and counts bounded by what they index (a field of the study, a node of the
+/// deck), and the sweep values whose meaning is the sweep's: none has a range of its
+/// own; the server checks each against its context and names it (tests/bounds.rs).
+const CONTEXT_BOUNDED: &[&str] = &[
+    "VehicleRun.origin_node",
+    "ExplicitRun.field",
+    "Sweep.fields",
+    "Origins.nodes",
+    "StudyHistory.runs",
+    "Values",
+    "Values.from",
+    "Values.to",
+    "Values.step",
+];
+
+/// Every number a request carries: `Schema.property` with its schema, through `$ref`s,
+/// arrays and `oneOf`s (each schema walked once).
+fn request_numbers(doc: &Value) -> Vec<(String, Value)> {
+    fn walk(
+        doc: &Value,
+        node: &Value,
+        at: &str,
+        seen: &mut std::collections::BTreeSet<String>,
+        out: &mut Vec<(String, Value)>,
+    ) {
+        if let Some(r) = node["$ref"].as_str() {
+            let name = r.trim_start_matches("#/components/schemas/");
+            if seen.insert(name.to_owned()) {
+                walk(doc, &doc["components"]["schemas"][name], name, seen, out);
+            }
+            return;
+        }
+        let numeric = |t: &Value| t == "number" || t == "integer";
+        let is_number = match &node["type"] {
+            Value::Array(t) => t.iter().any(numeric),
+            t => numeric(t),
+        };
+        if is_number {
+            out.push((at.to_owned(), node.clone()));
+        }
+        if let Some(items) = node.get("items") {
+            walk(doc, items, at, seen, out);
+        }
+        for (key, p) in node["properties"].as_object().into_iter().flatten() {
+            let owner = at.split('.').next().unwrap_or(at);
+            walk(doc, p, &format!("{owner}.{key}"), seen, out);
+        }
+        for key in ["oneOf", "anyOf", "allOf"] {
+            for branch in node[key].as_array().into_iter().flatten() {
+                walk(doc, branch, at, seen, out);
+            }
+        }
+    }
+    let mut seen = std::collections::BTreeSet::new();
+    let mut out = Vec::new();
+    for item in doc["paths"].as_object().unwrap().values() {
+        for op in item.as_object().unwrap().values() {
+            for content in op["requestBody"]["content"]
+                .as_object()
+                .into_iter()
+                .flatten()
+            {
+                walk(doc, &content.1["schema"], "body", &mut seen, &mut out);
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn every_number_of_every_request_states_its_range() {
+    let doc: Value = serde_json::from_str(COMMITTED).unwrap();
+    let numbers = request_numbers(&doc);
+    assert!(numbers.len() > 120, "{} numbers found", numbers.len());
+    let mut unbounded = Vec::new();
+    for (at, schema) in &numbers {
+        let low = schema.get("minimum").or(schema.get("exclusiveMinimum"));
+        let high = schema.get("maximum").or(schema.get("exclusiveMaximum"));
+        if CONTEXT_BOUNDED.contains(&at.as_str()) {
+            continue;
+        }
+        match (low, high) {
+            (Some(l), Some(h)) if l.as_f64() < h.as_f64() => {}
+            _ => unbounded.push(at.clone()),
+        }
+    }
+    assert!(
+        unbounded.is_empty(),
+        "no range stated (add it to quakedrive::bounds::SCHEMA_RANGES): {unbounded:?}"
+    );
+    for (path, item) in doc["paths"].as_object().unwrap() {
+        for (method, op) in item.as_object().unwrap() {
+            for p in op["parameters"].as_array().into_iter().flatten() {
+                let s = &p["schema"];
+                let numeric = s["type"] == "number"
+                    || s["type"] == "integer"
+                    || s["type"]
+                        .as_array()
+                        .is_some_and(|t| t.iter().any(|t| t == "number" || t == "integer"));
+                // `after` is a cursor: any index.
+                if p["in"] == "query" && numeric && p["name"] != "after" {
+                    assert!(
+                        s.get("minimum").is_some() && s.get("maximum").is_some(),
+                        "{method} {path}: query {} states no range",
+                        p["name"]
+                    );
+                }
+            }
+        }
+    }
+}

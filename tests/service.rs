@@ -434,7 +434,7 @@ fn a_deck_response_shorter_than_its_record_is_refused_unless_accepted(backend: B
     assert_eq!(code, 400, "{problem}");
     let detail = problem["detail"].as_str().unwrap();
     assert!(
-        detail.contains("scenario.window = 4") && detail.contains("at 3 s"),
+        detail.contains("scenario.window.end_s = 4") && detail.contains("at 3 s"),
         "{problem}"
     );
     let within = json!({"field": field, "vehicles": [{"vehicle": "car", "speed_m_s": 10.0,
@@ -1312,19 +1312,20 @@ fn collections_page_filter_and_delete_alike(backend: Backend) {
     let c = client();
     let submit = |path: &str, body: Value| -> String {
         let r = c.post(s.url(path)).json(&body).send().unwrap();
-        assert_eq!(r.status().as_u16(), 202, "{path}");
+        let code = r.status().as_u16();
+        assert_eq!(code, 202, "{path}: {}", r.text().unwrap());
         r.json::<Value>().unwrap()["id"]
             .as_str()
             .unwrap()
             .to_owned()
     };
-    let one = json!({"field": "example", "vehicles": [{"vehicle": "car", "speed_m_s": 20.0, "duration_s": 2.0}]});
+    let one = json!({"field": "example", "vehicles": [{"vehicle": "car", "speed_m_s": 20.0, "duration_s": 6.0}]});
     let sims: Vec<String> = (0..3)
         .map(|_| submit("/v1/simulations", one.clone()))
         .collect();
     let study = submit(
         "/v1/studies",
-        json!({"sweeps": [{"vehicles": ["car"], "speeds_m_s": [10.0, 20.0]}], "duration_s": 2.0}),
+        json!({"sweeps": [{"vehicles": ["car"], "speeds_m_s": [10.0, 20.0]}], "duration_s": 6.0}),
     );
     for id in &sims {
         wait_for(&c, &s, id, "succeeded", Duration::from_secs(60));
@@ -1475,7 +1476,7 @@ fn collections_page_filter_and_delete_alike(backend: Backend) {
     // A simulation on the embedded default, whose inputs are deleted below.
     let on_viaduct = submit(
         "/v1/simulations",
-        json!({"field": "viaduct", "vehicles": [{"vehicle": "truck", "speed_m_s": 10.0, "origin_node": 3, "duration_s": 2.0}]}),
+        json!({"field": "viaduct", "vehicles": [{"vehicle": "truck", "speed_m_s": 10.0, "origin_node": 3, "duration_s": 8.0}]}),
     );
     wait_for(&c, &s, &on_viaduct, "succeeded", Duration::from_secs(60));
     let result = get_json(&c, &s, format!("/v1/simulations/{on_viaduct}/result"));
@@ -2811,9 +2812,17 @@ fn the_embedded_default_viaduct_runs_out_of_the_box(backend: Backend) {
         json!([{"type": "roller"}, {"type": "roller"}, {"type": "roller"}, {"type": "roller"}]);
     let text = refused(&wrong);
     assert!(text.contains("rigid body (X"), "{text}");
-    // A span of a billion kilometres is refused at once, not meshed (memory) or solved.
+    // A span of a billion kilometres is refused by its range; spans in range at a fine
+    // spacing are refused at once by counting, not meshed (memory) or solved.
     let mut wrong = spec.clone();
     wrong["viaduct"]["spans_m"][1] = json!(1e12);
+    let text = refused(&wrong);
+    assert!(
+        text.contains("spans_m[1]: 1e12: give a value in [1, 2000] m"),
+        "{text}"
+    );
+    let mut wrong = spec.clone();
+    wrong["viaduct"]["spans_m"] = json!([2000.0, 2000.0, 2000.0]);
     let text = refused(&wrong);
     assert!(text.contains("deck nodes at 5 m: at most 600"), "{text}");
     let r = c

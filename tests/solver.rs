@@ -888,7 +888,7 @@ fn runs_end_with_the_deck_data_and_nothing_asks_beyond_it() {
         .unwrap_err()
         .to_string();
     assert!(
-        e.starts_with("scenario.window = 12") && e.contains("at 10 s"),
+        e.starts_with("scenario.window.end_s = 12") && e.contains("at 10 s"),
         "{e}"
     );
     // Up to the data's end is fine.

@@ -324,7 +324,7 @@ fn bad_studies_name_the_problem() {
         ),
         (
             serde_json::json!({"sweeps": [{"speeds_m_s": [50.0]}]}),
-            "speed_m_s",
+            "sweeps[0].speeds_m_s[0] = 50 is out of range",
         ),
         (
             serde_json::json!({"sweeps": [{"fields": [3]}]}),

@@ -430,13 +430,13 @@ mod tests {
             e.contains("99.990 s resampled to the finest sample interval, 1e-12 s, is 9.999e13 samples, more than 10000000"),
             "{e}"
         );
-        // Just inside the limit it resamples.
+        // At the finest interval a record may have (src/bounds.rs) it resamples.
         let comps = [
             component("NS", 0.01, &samples),
-            component("UD", 1e-5, &[1.0, 1.0]),
+            component("UD", 1e-4, &[1.0, 1.0]),
         ];
         let (g, _) = map.apply(&comps, "r.json").unwrap();
-        assert_eq!(g.component(1).len(), 9_999_001);
+        assert_eq!(g.component(1).len(), 999_901);
     }
 
     #[test]

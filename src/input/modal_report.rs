@@ -58,12 +58,10 @@ pub fn damping_from(
 ) -> Result<Option<ModalDamping>, String> {
     match (ratio, rayleigh) {
         (Some(_), Some(_)) => Err("give a damping ratio or Rayleigh coefficients, not both".into()),
-        (Some(z), None) if z.is_finite() && (0.0..1.0).contains(&z) => {
-            Ok(Some(ModalDamping::Ratio(z)))
-        }
-        (Some(z), None) => Err(format!(
-            "damping ratio {z}: give 0 to below 1 (a fraction of critical)"
-        )),
+        (Some(z), None) => crate::bounds::DAMPING_RATIO
+            .check("damping_ratio", z)
+            .map(|z| Some(ModalDamping::Ratio(z)))
+            .map_err(|e| format!("{e} (a fraction of critical, not per cent)")),
         (None, Some(text)) => {
             let values: Vec<f64> = text
                 .split(',')

@@ -20,6 +20,7 @@ mod response;
 
 pub use response::{deck_response, Integrator, ModalOptions, MAX_MODAL_VALUES};
 
+use crate::bounds;
 use serde::{Deserialize, Serialize};
 
 use crate::input::bridge::DeckNode;
@@ -35,6 +36,18 @@ pub enum ModalError {
         /// What is wrong and what is expected.
         message: String,
     },
+}
+
+/// `value` within `range`, else the error naming `field`.
+fn bounded(field: String, value: f64, range: bounds::Range) -> Result<(), ModalError> {
+    if range.contains(value) {
+        Ok(())
+    } else {
+        Err(invalid(
+            field,
+            format!("{}: give a value in {range}", bounds::Number(value)),
+        ))
+    }
 }
 
 fn invalid(field: impl Into<String>, message: impl Into<String>) -> ModalError {
@@ -111,6 +124,13 @@ impl ModalModel {
                 format!("{} deck nodes; give at least 3", self.nodes.len()),
             ));
         }
+        for (j, node) in self.nodes.iter().enumerate() {
+            bounded(
+                format!("nodes[{j}].chainage_m"),
+                node.chainage_m,
+                bounds::CHAINAGE_M,
+            )?;
+        }
         for (j, pair) in self.nodes.windows(2).enumerate() {
             if pair[1].chainage_m.partial_cmp(&pair[0].chainage_m)
                 != Some(std::cmp::Ordering::Greater)
@@ -136,9 +156,7 @@ impl ModalModel {
             }),
         ) {
             let Some(m) = m else { continue };
-            if !(m.is_finite() && m > 0.0) {
-                return Err(invalid(field, format!("{m}: give a positive mass")));
-            }
+            bounded(field, m, bounds::STRUCTURE_MASS_KG)?;
         }
         for (i, mode) in self
             .modes
@@ -147,38 +165,23 @@ impl ModalModel {
             .take(used.unwrap_or(usize::MAX))
         {
             let at = |f: &str| format!("mode {}: {f}", i + 1);
-            if !(mode.period_s.is_finite() && mode.period_s > 0.0) {
-                return Err(invalid(
-                    at("period_s"),
-                    format!("{}: give a positive period", mode.period_s),
-                ));
-            }
+            bounded(at("period_s"), mode.period_s, bounds::PERIOD_S)?;
             // Above 1 is an overdamped mode, as stiffness-proportional damping makes the
             // high modes of an FE model: integrated exactly like the others.
-            if !(mode.damping_ratio.is_finite() && mode.damping_ratio >= 0.0) {
-                return Err(invalid(
-                    at("damping_ratio"),
-                    format!(
-                        "{}: give a fraction of critical >= 0 (0.05 for 5 %, not per cent)",
-                        mode.damping_ratio
-                    ),
-                ));
-            }
+            bounded(
+                at("damping_ratio"),
+                mode.damping_ratio,
+                bounds::MODE_DAMPING_RATIO,
+            )?;
             if let Some(m) = mode.modal_mass_kg {
-                if !(m.is_finite() && m > 0.0) {
-                    return Err(invalid(
-                        at("modal_mass_kg"),
-                        format!("{m}: give a positive mass"),
-                    ));
-                }
+                bounded(at("modal_mass_kg"), m, bounds::STRUCTURE_MASS_KG)?;
             }
             for (d, axis) in ["x", "y", "z"].iter().enumerate() {
-                if !mode.participation[d].is_finite() {
-                    return Err(invalid(
-                        at(&format!("participation_{axis}")),
-                        "not a finite number",
-                    ));
-                }
+                bounded(
+                    at(&format!("participation_{axis}")),
+                    mode.participation[d],
+                    bounds::MODAL_VALUE,
+                )?;
                 let shape = &mode.shape[d];
                 if shape.len() != self.nodes.len() {
                     return Err(invalid(
@@ -186,10 +189,37 @@ impl ModalModel {
                         format!("{} values for {} deck nodes", shape.len(), self.nodes.len()),
                     ));
                 }
-                if let Some(j) = shape.iter().position(|v| !v.is_finite()) {
+                if let Some(j) = shape.iter().position(|&v| !bounds::MODAL_VALUE.contains(v)) {
                     return Err(invalid(
                         at(&format!("shape_{axis}")),
-                        format!("not a finite number at node {}", self.nodes[j].id),
+                        format!(
+                            "{} at node {}: give a value in {}",
+                            bounds::Number(shape[j]),
+                            self.nodes[j].id,
+                            bounds::MODAL_VALUE
+                        ),
+                    ));
+                }
+                // Gamma_e phi_d / m is the mode's share of the node's motion along d
+                // per unit ground acceleration along e: a consistent model sums to 1
+                // over the modes (e = d), single modes stay within a few. Beyond the
+                // bound the shape or the participation is in another normalisation than
+                // the modal mass, and the response would be amplified by orders of
+                // magnitude.
+                let (scale, gamma) = Self::normalised(mode);
+                let driving = gamma.iter().fold(0.0_f64, |m, g| m.max(g.abs()));
+                let most = bounds::MODAL_AMPLIFICATION;
+                if let Some(j) = shape
+                    .iter()
+                    .position(|&v| !(driving * v * scale).abs().le(&most))
+                {
+                    return Err(invalid(
+                        at(&format!("shape_{axis}")),
+                        format!(
+                            "largest participation x shape / modal mass = {} at node {}: at most {most} in a consistent model; are the shape, the participation and modal_mass_kg in one normalisation?",
+                            bounds::Number(driving * shape[j] * scale),
+                            self.nodes[j].id
+                        ),
                     ));
                 }
             }

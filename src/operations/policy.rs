@@ -222,12 +222,9 @@ impl Policy {
         if spec.rules.len() > MAX_RULES {
             return Err(format!("rules: at most {MAX_RULES}"));
         }
-        if !(spec.traffic_max_age_s.is_finite() && spec.traffic_max_age_s >= 0.0) {
-            return Err(format!(
-                "traffic_max_age_s: {} is not a duration >= 0 s",
-                spec.traffic_max_age_s
-            ));
-        }
+        crate::bounds::TRAFFIC_MAX_AGE_S
+            .check("traffic_max_age_s", spec.traffic_max_age_s)
+            .map_err(|e| e.to_string())?;
         let mut rules = Vec::with_capacity(spec.rules.len());
         for (i, rule) in spec.rules.iter().enumerate() {
             let level = spec
@@ -248,9 +245,9 @@ impl Policy {
                     RuleMeasure::ALL.map(RuleMeasure::name).join(", ")
                 )
             })?;
-            if !rule.at_least.is_finite() {
-                return Err(format!("rules[{i}].at_least: give a finite number"));
-            }
+            crate::bounds::RULE_THRESHOLD
+                .check(&format!("rules[{i}].at_least"), rule.at_least)
+                .map_err(|e| e.to_string())?;
             if measure.per_section() && rule.at_least < 1.0 {
                 return Err(format!(
                     "rules[{i}].at_least: {} counts vehicles; give at least 1",

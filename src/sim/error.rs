@@ -10,7 +10,7 @@ use thiserror::Error;
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum SimError {
     /// A scalar parameter is outside its admissible range.
-    #[error("{field} = {value} is invalid: {expected}")]
+    #[error("{field} = {} is invalid: {expected}", crate::bounds::Number(*value))]
     InvalidParameter {
         /// Dotted path of the parameter, e.g. `vehicle.tyre_mass_kg`.
         field: String,
@@ -80,29 +80,17 @@ impl SimError {
     }
 }
 
+impl From<crate::bounds::OutOfRange> for SimError {
+    fn from(e: crate::bounds::OutOfRange) -> Self {
+        SimError::invalid(e.field, e.value, format!("a value in {}", e.range))
+    }
+}
+
 /// Checks that `value` is finite and strictly positive.
 pub(crate) fn positive(field: &str, value: f64) -> Result<(), SimError> {
     if value.is_finite() && value > 0.0 {
         Ok(())
     } else {
         Err(SimError::invalid(field, value, "a finite number > 0"))
-    }
-}
-
-/// Checks that `value` is finite and not negative.
-pub(crate) fn non_negative(field: &str, value: f64) -> Result<(), SimError> {
-    if value.is_finite() && value >= 0.0 {
-        Ok(())
-    } else {
-        Err(SimError::invalid(field, value, "a finite number >= 0"))
-    }
-}
-
-/// Checks that `value` is finite.
-pub(crate) fn finite(field: &str, value: f64) -> Result<(), SimError> {
-    if value.is_finite() {
-        Ok(())
-    } else {
-        Err(SimError::invalid(field, value, "a finite number"))
     }
 }

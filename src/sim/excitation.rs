@@ -48,7 +48,7 @@
 //! directions` products.
 
 use super::scenario::PgaComponent;
-use crate::sim::error::{self, SimError};
+use crate::sim::error::SimError;
 
 /// The zero acceleration, returned wherever a record gives no motion.
 const AT_REST: [f64; 3] = [0.0; 3];
@@ -119,6 +119,19 @@ pub struct GroundMotion {
     peaks: [(usize, f64); 3],
 }
 
+/// Every sample within `range`: beyond it the record is in other units (or broken), and
+/// integrating it would overflow.
+fn check_accel(series: &str, values: &[f64], range: crate::bounds::Range) -> Result<(), SimError> {
+    match values.iter().position(|&a| !range.contains(a)) {
+        None => Ok(()),
+        Some(index) => Err(SimError::invalid(
+            format!("{series}[{index}]"),
+            values[index],
+            format!("an acceleration in {range} (is the record in m/s^2?)"),
+        )),
+    }
+}
+
 impl GroundMotion {
     /// A ground motion record from its time step and three equally long component
     /// series.
@@ -137,7 +150,7 @@ impl GroundMotion {
         accel_y_m_s2: Vec<f64>,
         accel_z_m_s2: Vec<f64>,
     ) -> Result<Self, SimError> {
-        error::positive("ground.dt_s", dt_s)?;
+        crate::bounds::RECORD_DT_S.check("ground.dt_s", dt_s)?;
         let len = accel_x_m_s2.len();
         if len < 2 {
             return Err(SimError::LengthMismatch {
@@ -166,7 +179,13 @@ impl GroundMotion {
                     value,
                 });
             }
+            check_accel(
+                &format!("ground.{}", AXIS_NAMES[axis]),
+                series,
+                crate::bounds::ACCEL_M_S2,
+            )?;
         }
+        crate::bounds::RECORD_DURATION_S.check("ground.duration_s", (len - 1) as f64 * dt_s)?;
         Ok(Self::from_valid(dt_s, accel_m_s2))
     }
 
@@ -377,7 +396,14 @@ impl DeckResponse {
                 });
             }
         }
-        error::positive("deck.dt_s", dt_s)?;
+        crate::bounds::RECORD_DT_S.check("deck.dt_s", dt_s)?;
+        if let Some((index, &x)) = chainage_m
+            .iter()
+            .enumerate()
+            .find(|(_, &x)| !crate::bounds::CHAINAGE_M.contains(x))
+        {
+            crate::bounds::CHAINAGE_M.check(&format!("deck node {index}: chainage_m"), x)?;
+        }
 
         let len = accel_x_m_s2.len();
         if !len.is_multiple_of(n_nodes) {
@@ -422,6 +448,15 @@ impl DeckResponse {
                 });
             }
         }
+
+        for (axis, series) in components.iter().enumerate() {
+            check_accel(
+                &format!("deck.{}", AXIS_NAMES[axis]),
+                series,
+                crate::bounds::DECK_ACCEL_M_S2,
+            )?;
+        }
+        crate::bounds::RECORD_DURATION_S.check("deck.duration_s", (n_steps - 1) as f64 * dt_s)?;
 
         let accel_m_s2 = (0..len)
             .map(|i| [accel_x_m_s2[i], accel_y_m_s2[i], accel_z_m_s2[i], 0.0])

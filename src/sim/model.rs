@@ -197,37 +197,8 @@ impl<'a> Simulation<'a> {
         let origin_chainage_m = scenario.validate(field)?;
         let v = &scenario.vehicle;
         let tyre = v.tyre_model()?;
-        // A braking driver ends at rest: the sub-steps of a vehicle at rest throughout.
-        let substeps = if scenario.speed_m_s == 0.0 || scenario.driver.is_some() {
-            options.rest_substeps
-        } else {
-            1
-        };
-        let dt = options.dt_s / substeps as f64;
-
-        let end_of_field = field.duration_s();
-        let duration = match scenario.duration_s {
-            Some(d) => d,
-            None => {
-                let d = end_of_field - scenario.start_time_s;
-                if d <= 0.0 {
-                    return Err(SimError::invalid(
-                        "scenario.start_time_s",
-                        scenario.start_time_s,
-                        format!("a time before the end of the excitation ({end_of_field} s), or give scenario.duration_s"),
-                    ));
-                }
-                d
-            }
-        };
-        let n_steps = (duration / dt).ceil() as usize;
-        if n_steps > 50_000_000 {
-            return Err(SimError::invalid(
-                "scenario.duration_s",
-                duration,
-                "at most 5e7 time steps (duration / solver.dt_s)",
-            ));
-        }
+        let (dt, n_steps) = scenario.steps(options, field)?;
+        let substeps = scenario.substeps(options);
 
         let m = v.total_mass_kg();
         let (lf, lr) = (v.cg_to_front_axle_m, v.cg_to_rear_axle_m);

@@ -2,12 +2,12 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::error::{finite, non_negative, positive, SimError};
+use super::error::SimError;
 use super::excitation::{ExcitationField, GroundMotion};
 use super::vehicle::VehicleParams;
 
 /// Highest speed a scenario accepts [m/s] (144 km/h).
-pub const MAX_SPEED_M_S: f64 = 40.0;
+pub const MAX_SPEED_M_S: f64 = crate::bounds::SPEED_M_S.max;
 
 /// Where the vehicle's centre of gravity is when it starts.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -64,6 +64,14 @@ pub enum SummaryWindow {
 }
 
 impl SummaryWindow {
+    /// Record time at which the window starts under `ground` [s].
+    pub fn start_s(&self, ground: &GroundMotion) -> f64 {
+        match *self {
+            SummaryWindow::AfterGroundPga { component, .. } => ground.peak_of(component).0,
+            SummaryWindow::Explicit { start_s, .. } => start_s,
+        }
+    }
+
     /// Record time at which the window ends under `ground` [s].
     pub fn end_s(&self, ground: &GroundMotion) -> f64 {
         match *self {
@@ -243,8 +251,12 @@ impl Scenario {
                 }
                 SummaryWindow::Explicit { .. } => "the window".to_owned(),
             };
+            let field = match self.window {
+                SummaryWindow::AfterGroundPga { .. } => "scenario.window.duration_s",
+                SummaryWindow::Explicit { .. } => "scenario.window.end_s",
+            };
             return Err(SimError::invalid(
-                "scenario.window",
+                field,
                 window_end_s,
                 format!(
                     "a summary window that ends by the end of the deck response at {deck_end_s} s ({which} ends at {window_end_s} s); give a window that ends by then, or compute the deck response for longer"
@@ -254,49 +266,79 @@ impl Scenario {
         Ok(())
     }
 
+    /// Sub-steps per `solver.dt_s`: a braking driver ends at rest, and a vehicle at rest
+    /// is held by stick-slip friction. Below the slip regularisation speed a vehicle is
+    /// at rest to the tyre model, so it is to the step too (a speed of 1e-300 m/s is 0).
+    pub fn substeps(&self, options: &SolverOptions) -> usize {
+        if self.speed_m_s < options.low_speed_m_s || self.driver.is_some() {
+            options.rest_substeps
+        } else {
+            1
+        }
+    }
+
+    /// The step of this run (`solver.dt_s`, divided into sub-steps for a vehicle that is
+    /// or ends at rest) and how many it takes, at most [`crate::bounds::MAX_STEPS_PER_RUN`].
+    pub fn steps(
+        &self,
+        options: &SolverOptions,
+        field: &ExcitationField,
+    ) -> Result<(f64, usize), SimError> {
+        let substeps = self.substeps(options);
+        let dt = options.dt_s / substeps as f64;
+        let end_of_field = field.duration_s();
+        let duration = match self.duration_s {
+            Some(d) => d,
+            None => {
+                let d = end_of_field - self.start_time_s;
+                if d <= 0.0 {
+                    return Err(SimError::invalid(
+                        "scenario.start_time_s",
+                        self.start_time_s,
+                        format!("a time before the end of the excitation ({end_of_field} s), or give scenario.duration_s"),
+                    ));
+                }
+                d
+            }
+        };
+        let n_steps = (duration / dt).ceil();
+        let most = crate::bounds::MAX_STEPS_PER_RUN;
+        if n_steps.is_nan() || n_steps > most as f64 {
+            return Err(SimError::invalid(
+                "scenario.duration_s",
+                duration,
+                format!(
+                    "at most {most} time steps of {} s (solver.dt_s / {substeps} sub-steps): a shorter run or a larger solver.dt_s",
+                    crate::bounds::Number(dt)
+                ),
+            ));
+        }
+        Ok((dt, n_steps as usize))
+    }
+
     /// Checks the scenario against the field it will run in and resolves the origin to
     /// a chainage [m].
     pub fn validate(&self, field: &ExcitationField) -> Result<f64, SimError> {
+        use crate::bounds as b;
         self.vehicle.validate()?;
-        let speed = self.speed_m_s;
-        if !(speed.is_finite() && (0.0..=MAX_SPEED_M_S).contains(&speed)) {
-            return Err(SimError::invalid(
-                "scenario.speed_m_s",
-                speed,
-                format!("a speed in [0, {MAX_SPEED_M_S}] m/s"),
-            ));
-        }
-        finite("scenario.lane_offset_m", self.lane_offset_m)?;
-        finite("scenario.start_time_s", self.start_time_s)?;
+        b::SPEED_M_S.check("scenario.speed_m_s", self.speed_m_s)?;
+        b::LANE_OFFSET_M.check("scenario.lane_offset_m", self.lane_offset_m)?;
+        b::RECORD_TIME_S.check("scenario.start_time_s", self.start_time_s)?;
         if let Some(d) = self.driver {
-            non_negative("scenario.driver.reaction_time_s", d.reaction_time_s)?;
-            let a = d.deceleration_m_s2;
-            if !(a.is_finite() && a > 0.0 && a <= 10.0) {
-                return Err(SimError::invalid(
-                    "scenario.driver.deceleration_m_s2",
-                    a,
-                    "a deceleration in (0, 10] m/s^2",
-                ));
-            }
+            b::REACTION_TIME_S.check("scenario.driver.reaction_time_s", d.reaction_time_s)?;
+            b::DECELERATION_M_S2.check("scenario.driver.deceleration_m_s2", d.deceleration_m_s2)?;
         }
-        let scale = self.excitation_scale;
-        if !(scale.is_finite() && (0.0..=100.0).contains(&scale)) {
-            return Err(SimError::invalid(
-                "scenario.excitation_scale",
-                scale,
-                "a factor in [0, 100]",
-            ));
-        }
+        b::EXCITATION_SCALE.check("scenario.excitation_scale", self.excitation_scale)?;
         if let Some(d) = self.duration_s {
-            positive("scenario.duration_s", d)?;
+            b::RUN_DURATION_S.check("scenario.duration_s", d)?;
         }
         match self.window {
             SummaryWindow::AfterGroundPga { duration_s, .. } => {
-                non_negative("scenario.window.duration_s", duration_s)?;
+                b::WINDOW_DURATION_S.check("scenario.window.duration_s", duration_s)?;
             }
             SummaryWindow::Explicit { start_s, end_s } => {
-                finite("scenario.window.start_s", start_s)?;
-                finite("scenario.window.end_s", end_s)?;
+                b::RECORD_TIME_S.check("scenario.window.start_s", start_s)?;
+                b::RECORD_TIME_S.check("scenario.window.end_s", end_s)?;
                 if end_s < start_s {
                     return Err(SimError::invalid(
                         "scenario.window.end_s",
@@ -306,14 +348,42 @@ impl Scenario {
                 }
             }
         }
+        // A run that starts after the record has ended feels nothing: its "no risk"
+        // would be an answer to a question nobody asked.
+        let record_end_s = field
+            .deck()
+            .map_or(0.0, |d| d.duration_s())
+            .max(field.ground().duration_s());
+        if self.start_time_s >= record_end_s {
+            return Err(SimError::invalid(
+                "scenario.start_time_s",
+                self.start_time_s,
+                format!("a time before the record ends at {record_end_s} s"),
+            ));
+        }
+        if let Some(d) = self.duration_s {
+            // A window wholly outside the run would report the quiet of a run that never
+            // met the shaking it asks about as "no risk".
+            let (run_start, run_end) = (self.start_time_s, self.start_time_s + d);
+            let (w0, w1) = (
+                self.window.start_s(field.ground()),
+                self.window_end_s(field.ground()),
+            );
+            if w0 >= run_end || w1 < run_start {
+                return Err(SimError::invalid(
+                    "scenario.window",
+                    w0,
+                    format!(
+                        "a summary window that overlaps the run ({run_start} to {run_end} s): it is {w0} to {w1} s; lengthen duration_s or give a window within the run"
+                    ),
+                ));
+            }
+        }
         if let Some(deck) = field.deck() {
             self.check_within_deck_data(deck.duration_s(), self.window_end_s(field.ground()))?;
         }
         match self.origin {
-            Origin::ChainageM(x) => {
-                finite("scenario.origin.chainage_m", x)?;
-                Ok(x)
-            }
+            Origin::ChainageM(x) => Ok(b::CHAINAGE_M.check("scenario.origin.chainage_m", x)?),
             Origin::DeckNode(node) => {
                 let chainages = field.deck().map(|d| d.chainage_m()).unwrap_or(&[]);
                 if node == 0 || node > chainages.len() {
@@ -356,32 +426,12 @@ impl Default for SolverOptions {
 }
 
 impl SolverOptions {
-    /// Checks the ranges documented on the fields.
+    /// Checks the ranges of [`crate::bounds`].
     pub fn validate(&self) -> Result<(), SimError> {
-        if !(self.dt_s.is_finite() && self.dt_s > 0.0 && self.dt_s <= 0.02) {
-            return Err(SimError::invalid(
-                "solver.dt_s",
-                self.dt_s,
-                "a step in (0, 0.02] s",
-            ));
-        }
-        if !(self.low_speed_m_s.is_finite()
-            && self.low_speed_m_s > 0.0
-            && self.low_speed_m_s <= 1.0)
-        {
-            return Err(SimError::invalid(
-                "solver.low_speed_m_s",
-                self.low_speed_m_s,
-                "a speed in (0, 1] m/s",
-            ));
-        }
-        if !(1..=64).contains(&self.rest_substeps) {
-            return Err(SimError::invalid(
-                "solver.rest_substeps",
-                self.rest_substeps as f64,
-                "an integer in [1, 64]",
-            ));
-        }
+        use crate::bounds as b;
+        b::SOLVER_DT_S.check("solver.dt_s", self.dt_s)?;
+        b::LOW_SPEED_M_S.check("solver.low_speed_m_s", self.low_speed_m_s)?;
+        b::REST_SUBSTEPS.check_count("solver.rest_substeps", self.rest_substeps)?;
         Ok(())
     }
 }

@@ -779,9 +779,10 @@ impl MagicFormulaTyre {
 }
 
 fn validate(c: &MagicFormulaCoefficients, s: &TyreScaling) -> Result<(), SimError> {
-    use crate::sim::error::{finite, positive};
-    positive("tyre.nominal_load_n", c.nominal_load_n)?;
-    positive("tyre.unloaded_radius_m", c.unloaded_radius_m)?;
+    use crate::bounds as b;
+    use crate::sim::error::positive;
+    b::TYRE_NOMINAL_LOAD_N.check("tyre.nominal_load_n", c.nominal_load_n)?;
+    b::TYRE_RADIUS_M.check("tyre.unloaded_radius_m", c.unloaded_radius_m)?;
     positive("tyre.scaling.nominal_load_scale", s.nominal_load_scale)?;
     positive("tyre.scaling.friction_scale", s.friction_scale)?;
     let x = &c.longitudinal;
@@ -848,23 +849,30 @@ fn validate(c: &MagicFormulaCoefficients, s: &TyreScaling) -> Result<(), SimErro
         ("tyre.aligning.qhz4", z.qhz4),
     ];
     for (field, value) in all {
-        finite(field, value)?;
+        b::TYRE_COEFFICIENT.check(field, value)?;
     }
     // C must be positive for the curve to rise from zero; a negative Kx/Fz or trail has no
     // sign convention that would make it physical, and pKy2 <= 0 makes Kyα singular.
-    positive("tyre.longitudinal.pcx1", x.pcx1)?;
-    positive("tyre.lateral.pcy1", y.pcy1)?;
-    positive("tyre.aligning.qcz1", z.qcz1)?;
-    positive("tyre.longitudinal.pkx1", x.pkx1)?;
-    positive("tyre.lateral.pky2", y.pky2)?;
-    positive("tyre.aligning.qdz1", z.qdz1)?;
-    for (field, value) in [
-        ("tyre.longitudinal.pdx1", x.pdx1),
-        ("tyre.lateral.pdy1", y.pdy1),
-        ("tyre.lateral.pky1", y.pky1),
+    b::TYRE_POSITIVE_COEFFICIENT.check("tyre.longitudinal.pcx1", x.pcx1)?;
+    b::TYRE_POSITIVE_COEFFICIENT.check("tyre.lateral.pcy1", y.pcy1)?;
+    b::TYRE_POSITIVE_COEFFICIENT.check("tyre.aligning.qcz1", z.qcz1)?;
+    b::TYRE_POSITIVE_COEFFICIENT.check("tyre.longitudinal.pkx1", x.pkx1)?;
+    b::TYRE_POSITIVE_COEFFICIENT.check("tyre.lateral.pky2", y.pky2)?;
+    b::TYRE_POSITIVE_COEFFICIENT.check("tyre.aligning.qdz1", z.qdz1)?;
+    // The peak friction factors and the cornering stiffness factor carry the sign of
+    // the set's convention; a magnitude below ice's friction (or a cornering stiffness
+    // of a tenth of the load per radian) is no tyre.
+    for (field, value, least) in [
+        ("tyre.longitudinal.pdx1", x.pdx1, 0.05),
+        ("tyre.lateral.pdy1", y.pdy1, 0.05),
+        ("tyre.lateral.pky1", y.pky1, 0.1),
     ] {
-        if value == 0.0 {
-            return Err(SimError::invalid(field, value, "a finite nonzero number"));
+        if value.abs() < least {
+            return Err(SimError::invalid(
+                field,
+                value,
+                format!("a magnitude of at least {least}"),
+            ));
         }
     }
     Ok(())
@@ -1515,7 +1523,7 @@ mod tests {
         .unwrap_err();
         assert_eq!(
             err.to_string(),
-            "tyre.aligning.qcz1 = -1 is invalid: a finite number > 0"
+            "tyre.aligning.qcz1 = -1 is invalid: a value in [0.001, 1000]"
         );
     }
 }

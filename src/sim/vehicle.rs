@@ -6,7 +6,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::error::{non_negative, positive, SimError};
+use super::error::SimError;
 use super::tyre::{MagicFormulaCoefficients, MagicFormulaTyre, TyreScaling};
 
 /// Standard gravity [m/s^2], used for static loads and the gravity term of Eq. (1).
@@ -215,75 +215,94 @@ impl VehicleParams {
         self.cg_to_front_axle_m + self.cg_to_rear_axle_m
     }
 
-    /// Checks every field; the error names the first bad one (`vehicle.<field>`).
+    /// Checks every field against its range in [`crate::bounds`]; the error names the
+    /// first bad one (`vehicle.<field>`).
     pub fn validate(&self) -> Result<(), SimError> {
-        positive("vehicle.tyre_mass_kg", self.tyre_mass_kg)?;
-        positive("vehicle.body_mass_kg", self.body_mass_kg)?;
-        non_negative("vehicle.cg_to_front_axle_m", self.cg_to_front_axle_m)?;
-        non_negative("vehicle.cg_to_rear_axle_m", self.cg_to_rear_axle_m)?;
-        if self.wheelbase_m() <= 0.0 {
+        use crate::bounds as b;
+        for (field, value, range) in [
+            ("tyre_mass_kg", self.tyre_mass_kg, b::TYRE_MASS_KG),
+            ("body_mass_kg", self.body_mass_kg, b::BODY_MASS_KG),
+            (
+                "cg_to_front_axle_m",
+                self.cg_to_front_axle_m,
+                b::CG_TO_AXLE_M,
+            ),
+            ("cg_to_rear_axle_m", self.cg_to_rear_axle_m, b::CG_TO_AXLE_M),
+            ("cg_height_m", self.cg_height_m, b::CG_HEIGHT_M),
+            ("track_width_m", self.track_width_m, b::VEHICLE_WIDTH_M),
+            ("width_m", self.width_m, b::VEHICLE_WIDTH_M),
+            (
+                "roll_stiffness_n_m_per_rad",
+                self.roll_stiffness_n_m_per_rad,
+                b::ROLL_STIFFNESS_N_M_PER_RAD,
+            ),
+            (
+                "steering_stiffness_n_m_per_rad",
+                self.steering_stiffness_n_m_per_rad,
+                b::STEERING_STIFFNESS_N_M_PER_RAD,
+            ),
+            (
+                "tyre_stiffness_n_per_m",
+                self.tyre_stiffness_n_per_m,
+                b::TYRE_STIFFNESS_N_PER_M,
+            ),
+            (
+                "suspension_stiffness_n_per_m",
+                self.suspension_stiffness_n_per_m,
+                b::SPRING_STIFFNESS_N_PER_M,
+            ),
+            (
+                "tyre_damping_n_s_per_m",
+                self.tyre_damping_n_s_per_m,
+                b::DAMPING_N_S_PER_M,
+            ),
+            (
+                "suspension_damping_n_s_per_m",
+                self.suspension_damping_n_s_per_m,
+                b::DAMPING_N_S_PER_M,
+            ),
+            (
+                "pitch_wheel_rate_n_per_m",
+                self.pitch_wheel_rate_n_per_m,
+                b::SPRING_STIFFNESS_N_PER_M,
+            ),
+            (
+                "yaw_inertia_kg_m2",
+                self.yaw_inertia_kg_m2,
+                b::YAW_INERTIA_KG_M2,
+            ),
+            (
+                "rolling_resistance_coefficient",
+                self.rolling_resistance_coefficient,
+                b::ROLLING_RESISTANCE,
+            ),
+            (
+                "max_steering_angle_rad",
+                self.max_steering_angle_rad,
+                b::MAX_STEERING_ANGLE_RAD,
+            ),
+            (
+                "friction_coefficient",
+                self.friction_coefficient,
+                b::FRICTION_COEFFICIENT,
+            ),
+            (
+                "tyre.nominal_load_scale",
+                self.tyre.nominal_load_scale,
+                b::NOMINAL_LOAD_SCALE,
+            ),
+        ] {
+            range.check(&format!("vehicle.{field}"), value)?;
+        }
+        // A wheelbase of a few millimetres would make pitch (Eq. 2) and yaw (Eq. 3)
+        // arbitrarily stiff: no road vehicle has less than half a metre.
+        if self.wheelbase_m() < 0.5 {
             return Err(SimError::invalid(
                 "vehicle.cg_to_rear_axle_m",
                 self.cg_to_rear_axle_m,
-                "l_f + l_r > 0 (the wheelbase must be positive)",
+                "l_f + l_r >= 0.5 m (the wheelbase)",
             ));
         }
-        non_negative("vehicle.cg_height_m", self.cg_height_m)?;
-        positive("vehicle.track_width_m", self.track_width_m)?;
-        positive("vehicle.width_m", self.width_m)?;
-        positive(
-            "vehicle.steering_stiffness_n_m_per_rad",
-            self.steering_stiffness_n_m_per_rad,
-        )?;
-        positive(
-            "vehicle.tyre_stiffness_n_per_m",
-            self.tyre_stiffness_n_per_m,
-        )?;
-        positive(
-            "vehicle.suspension_stiffness_n_per_m",
-            self.suspension_stiffness_n_per_m,
-        )?;
-        non_negative(
-            "vehicle.tyre_damping_n_s_per_m",
-            self.tyre_damping_n_s_per_m,
-        )?;
-        non_negative(
-            "vehicle.suspension_damping_n_s_per_m",
-            self.suspension_damping_n_s_per_m,
-        )?;
-        positive(
-            "vehicle.pitch_wheel_rate_n_per_m",
-            self.pitch_wheel_rate_n_per_m,
-        )?;
-        positive("vehicle.yaw_inertia_kg_m2", self.yaw_inertia_kg_m2)?;
-        let c_roll = self.rolling_resistance_coefficient;
-        if !(c_roll.is_finite() && (0.0..1.0).contains(&c_roll)) {
-            return Err(SimError::invalid(
-                "vehicle.rolling_resistance_coefficient",
-                c_roll,
-                "a number in [0, 1)",
-            ));
-        }
-        let steer = self.max_steering_angle_rad;
-        if !(steer.is_finite() && steer > 0.0 && steer < std::f64::consts::FRAC_PI_2) {
-            return Err(SimError::invalid(
-                "vehicle.max_steering_angle_rad",
-                steer,
-                "an angle in (0, pi/2) rad",
-            ));
-        }
-        let mu = self.friction_coefficient;
-        if !(mu.is_finite() && mu > 0.0 && mu <= 2.0) {
-            return Err(SimError::invalid(
-                "vehicle.friction_coefficient",
-                mu,
-                "a number in (0, 2]",
-            ));
-        }
-        positive(
-            "vehicle.tyre.nominal_load_scale",
-            self.tyre.nominal_load_scale,
-        )?;
         let k_phi = self.roll_stiffness_n_m_per_rad;
         let gravity_moment = self.total_mass_kg() * GRAVITY_M_S2 * self.cg_height_m;
         if !(k_phi.is_finite() && k_phi > gravity_moment) {

@@ -59,21 +59,41 @@ pub enum Values {
 }
 
 impl Values {
-    /// The values; `what` names the field in errors.
-    pub fn expand(&self, what: &str) -> Result<Vec<f64>, String> {
+    /// The values, each within `range`; `what` names the field in errors.
+    pub fn expand(&self, what: &str, range: &crate::bounds::Range) -> Result<Vec<f64>, String> {
         let values = match *self {
-            Values::List(ref v) => v.clone(),
+            Values::List(ref v) => {
+                for (i, &x) in v.iter().enumerate() {
+                    range
+                        .check(&format!("{what}[{i}]"), x)
+                        .map_err(|e| e.to_string())?;
+                }
+                v.clone()
+            }
             Values::Range { from, to, step } => {
-                if !(step > 0.0 && from.is_finite() && to.is_finite() && to >= from) {
+                range
+                    .check(&format!("{what}.from"), from)
+                    .map_err(|e| e.to_string())?;
+                range
+                    .check(&format!("{what}.to"), to)
+                    .map_err(|e| e.to_string())?;
+                if to < from {
+                    return Err(format!("{what}.to = {to}: give to >= from = {from}"));
+                }
+                if !(step.is_finite() && step > 0.0) {
                     return Err(format!(
-                        "{what}: a range needs finite from <= to and step > 0"
+                        "{what}.step = {}: give a step > 0",
+                        crate::bounds::Number(step)
                     ));
                 }
-                let n = ((to - from) / step + 1e-6).floor() as usize;
-                if n >= MAX_RUNS {
-                    return Err(format!("{what}: more than {MAX_RUNS} values"));
+                let n = ((to - from) / step + 1e-6).floor();
+                if n.is_nan() || n >= MAX_RUNS as f64 {
+                    return Err(format!(
+                        "{what}.step = {}: from {from} to {to} that is more than {MAX_RUNS} values; give a larger step",
+                        crate::bounds::Number(step)
+                    ));
                 }
-                (0..=n).map(|i| from + step * i as f64).collect()
+                (0..=n as usize).map(|i| from + step * i as f64).collect()
             }
         };
         if values.is_empty() {
@@ -273,9 +293,9 @@ impl StudySpec {
             return Err("fields: a study needs at least one excitation field".into());
         }
         if let Some(w) = self.lane_width_m {
-            if !(w.is_finite() && w > 0.0) {
-                return Err(format!("lane_width_m = {w}: give a width > 0"));
-            }
+            crate::bounds::LANE_WIDTH_M
+                .check("lane_width_m", w)
+                .map_err(|e| e.to_string())?;
         }
         let mut sweeps = self.sweeps.clone();
         if let Some(paper) = self.paper {
@@ -329,13 +349,18 @@ impl StudySpec {
             };
             let speeds = match &sweep.speeds_m_s {
                 None => vec![20.0],
-                Some(v) => v.expand(&format!("{at}.speeds_m_s"))?,
+                Some(v) => v.expand(&format!("{at}.speeds_m_s"), &crate::bounds::SPEED_M_S)?,
             };
             let travels = sweep
                 .travels
                 .clone()
                 .unwrap_or_else(|| vec![Travel::IncreasingChainage]);
             let lanes = sweep.lane_offsets_m.clone().unwrap_or_else(|| vec![0.0]);
+            for (j, &lane) in lanes.iter().enumerate() {
+                crate::bounds::LANE_OFFSET_M
+                    .check(&format!("{at}.lane_offsets_m[{j}]"), lane)
+                    .map_err(|e| e.to_string())?;
+            }
             let field_ids = sweep
                 .fields
                 .clone()
@@ -349,14 +374,17 @@ impl StudySpec {
             for &field in &field_ids {
                 let scales: Vec<f64> = match &sweep.pga {
                     PgaLevels::AsRecorded => vec![1.0],
-                    PgaLevels::Scales(v) => v.expand(&format!("{at}.pga.scales"))?,
+                    PgaLevels::Scales(v) => v.expand(
+                        &format!("{at}.pga.scales"),
+                        &crate::bounds::EXCITATION_SCALE,
+                    )?,
                     PgaLevels::TargetsMS2(v) => {
                         if pgas[field] <= 0.0 {
                             return Err(format!(
                                 "{at}.pga.targets_m_s2: field {field} has no horizontal motion to scale"
                             ));
                         }
-                        v.expand(&format!("{at}.pga.targets_m_s2"))?
+                        v.expand(&format!("{at}.pga.targets_m_s2"), &crate::bounds::PGA_M_S2)?
                             .into_iter()
                             .map(|t| t / pgas[field])
                             .collect()
@@ -383,6 +411,11 @@ impl StudySpec {
                         }
                         Some(Origins::Nodes(n)) => n.iter().map(|&k| Origin::DeckNode(k)).collect(),
                         Some(Origins::ChainagesM(x)) => {
+                            for (j, &x) in x.iter().enumerate() {
+                                crate::bounds::CHAINAGE_M
+                                    .check(&format!("{at}.origins.chainages_m[{j}]"), x)
+                                    .map_err(|e| e.to_string())?;
+                            }
                             x.iter().map(|&x| Origin::ChainageM(x)).collect()
                         }
                     };

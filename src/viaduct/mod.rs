@@ -213,19 +213,24 @@ fn mesh(spec: &ViaductSpec) -> (Vec<f64>, Vec<usize>) {
     (chainage, support_nodes)
 }
 
-fn positive(field: &str, value: f64, what: &str) -> Result<(), ViaductError> {
-    if value.is_finite() && value > 0.0 {
+/// `value` within `range`, else the error naming `field`.
+fn bounded(field: &str, value: f64, range: crate::bounds::Range) -> Result<(), ViaductError> {
+    if range.contains(value) {
         Ok(())
     } else {
-        Err(invalid(field, format!("{value}: give a positive {what}")))
-    }
-}
-
-fn non_negative(field: &str, value: f64) -> Result<(), ViaductError> {
-    if value.is_finite() && value >= 0.0 {
-        Ok(())
-    } else {
-        Err(invalid(field, format!("{value}: give zero or more")))
+        // A damping ratio of 5 is a percentage in the wrong field, the commonest slip.
+        let hint = if field.ends_with("damping_ratio") {
+            " (a fraction of critical, not per cent)"
+        } else {
+            ""
+        };
+        Err(invalid(
+            field,
+            format!(
+                "{}: give a value in {range}{hint}",
+                crate::bounds::Number(value)
+            ),
+        ))
     }
 }
 
@@ -240,6 +245,7 @@ impl ViaductSpec {
     ///
     /// [`ViaductError::Invalid`] naming the field.
     pub fn validate(&self) -> Result<(), ViaductError> {
+        use crate::bounds as b;
         if self.spans_m.is_empty() {
             return Err(invalid(
                 "spans_m",
@@ -247,36 +253,32 @@ impl ViaductSpec {
             ));
         }
         for (i, &span) in self.spans_m.iter().enumerate() {
-            positive(&format!("spans_m[{i}]"), span, "length in metres")?;
+            bounded(&format!("spans_m[{i}]"), span, b::SPAN_M)?;
         }
         let s = &self.section;
-        for (field, value) in [
-            ("section.e_pa", s.e_pa),
-            ("section.g_pa", s.g_pa),
-            ("section.a_m2", s.a_m2),
-            ("section.i_y_m4", s.i_y_m4),
-            ("section.i_z_m4", s.i_z_m4),
-            ("section.j_m4", s.j_m4),
+        for (field, value, range) in [
+            ("section.e_pa", s.e_pa, b::MODULUS_PA),
+            ("section.g_pa", s.g_pa, b::MODULUS_PA),
+            ("section.a_m2", s.a_m2, b::AREA_M2),
+            ("section.i_y_m4", s.i_y_m4, b::INERTIA_M4),
+            ("section.i_z_m4", s.i_z_m4, b::INERTIA_M4),
+            ("section.j_m4", s.j_m4, b::INERTIA_M4),
+            ("mass_kg_m", self.mass_kg_m, b::DECK_MASS_KG_M),
+            ("node_spacing_m", self.node_spacing_m, b::NODE_SPACING_M),
+            ("damping_ratio", self.damping_ratio, b::DAMPING_RATIO),
+            (
+                "max_frequency_hz",
+                self.max_frequency_hz,
+                b::MAX_FREQUENCY_HZ,
+            ),
         ] {
-            positive(field, value, "section property (SI units)")?;
+            bounded(field, value, range)?;
         }
-        positive("mass_kg_m", self.mass_kg_m, "mass per metre")?;
         if let Some(i) = self.torsional_inertia_kg_m {
-            non_negative("torsional_inertia_kg_m", i)?;
+            bounded("torsional_inertia_kg_m", i, b::TORSIONAL_INERTIA_KG_M)?;
         }
-        positive("node_spacing_m", self.node_spacing_m, "spacing")?;
-        if !(self.damping_ratio.is_finite() && (0.0..1.0).contains(&self.damping_ratio)) {
-            return Err(invalid(
-                "damping_ratio",
-                format!(
-                    "{}: give 0 to below 1 (a fraction of critical, not per cent)",
-                    self.damping_ratio
-                ),
-            ));
-        }
-        positive("max_frequency_hz", self.max_frequency_hz, "frequency")?;
-        if self.max_modes == Some(0) {
-            return Err(invalid("max_modes", "0: keep at least one mode"));
+        if let Some(n) = self.max_modes {
+            bounded("max_modes", n as f64, b::MODE_COUNT)?;
         }
         if self.supports.len() != self.spans_m.len() + 1 {
             return Err(invalid(
@@ -296,24 +298,30 @@ impl ViaductSpec {
                     k_n_m,
                     k_rot_n_m_rad,
                 } => {
-                    for (d, k) in k_n_m.iter().chain(k_rot_n_m_rad).enumerate() {
-                        let name = if d < 3 { "k_n_m" } else { "k_rot_n_m_rad" };
-                        non_negative(&format!("{}[{}]", at(name), d % 3), *k)?;
+                    for (d, k) in k_n_m.iter().enumerate() {
+                        bounded(&format!("{}[{d}]", at("k_n_m")), *k, b::SPRING_N_M)?;
+                    }
+                    for (d, k) in k_rot_n_m_rad.iter().enumerate() {
+                        bounded(
+                            &format!("{}[{d}]", at("k_rot_n_m_rad")),
+                            *k,
+                            b::ROTATIONAL_SPRING_N_M_RAD,
+                        )?;
                     }
                 }
                 Support::Column(c) => {
-                    for (field, value) in [
-                        ("height_m", c.height_m),
-                        ("e_pa", c.e_pa),
-                        ("g_pa", c.g_pa),
-                        ("a_m2", c.a_m2),
-                        ("i_x_m4", c.i_x_m4),
-                        ("i_y_m4", c.i_y_m4),
-                        ("j_m4", c.j_m4),
+                    for (field, value, range) in [
+                        ("height_m", c.height_m, b::COLUMN_HEIGHT_M),
+                        ("e_pa", c.e_pa, b::MODULUS_PA),
+                        ("g_pa", c.g_pa, b::MODULUS_PA),
+                        ("a_m2", c.a_m2, b::AREA_M2),
+                        ("i_x_m4", c.i_x_m4, b::INERTIA_M4),
+                        ("i_y_m4", c.i_y_m4, b::INERTIA_M4),
+                        ("j_m4", c.j_m4, b::INERTIA_M4),
+                        ("mass_kg_m", c.mass_kg_m, b::COLUMN_MASS_KG_M),
                     ] {
-                        positive(&at(field), value, "column property (SI units)")?;
+                        bounded(&at(field), value, range)?;
                     }
-                    non_negative(&at("mass_kg_m"), c.mass_kg_m)?;
                 }
                 Support::Pinned | Support::Roller | Support::Fixed => {}
             }

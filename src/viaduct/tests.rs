@@ -250,21 +250,26 @@ fn the_spec_reads_from_json_with_tagged_supports() {
 fn values_in_wrong_units_are_named_not_taken_for_a_free_deck() {
     let base = || spec(vec![30.0, 30.0], vec![Support::Pinned; 3], 10.0);
     let overflow = |s: ViaductSpec| build(&s).err().map(|e| e.to_string()).unwrap_or_default();
+    // Each is refused by its range (src/bounds.rs) before it can overflow the model.
     let mut s = base();
     s.section.e_pa = 1e308;
-    assert!(overflow(s).contains("not a finite number"));
+    assert!(overflow(s).starts_with("section.e_pa: 1e308: give a value in"));
     let mut s = base();
     s.mass_kg_m = 1e-300;
-    assert!(overflow(s).contains("not a finite number"));
+    assert!(overflow(s).starts_with("mass_kg_m: 1e-300: give a value in"));
     let mut s = base();
     s.spans_m = vec![1e-100, 1e-100];
     s.node_spacing_m = 1e-100;
-    assert!(overflow(s).contains("not a finite number"));
-    // A span of a billion kilometres is refused by counting, not by meshing it.
+    assert!(overflow(s).starts_with("spans_m[0]: 1e-100: give a value in"));
     let mut s = base();
     s.spans_m = vec![1e12, 1e300];
+    assert!(overflow(s).starts_with("spans_m[0]: 1e12"));
+    // Spans in range at a fine spacing are refused by counting, not by meshing them.
+    let mut s = base();
+    s.spans_m = vec![2000.0, 2000.0];
+    s.node_spacing_m = 1.0;
     let e = overflow(s);
-    assert!(e.contains("deck nodes at 10 m: at most 600"), "{e}");
+    assert!(e.contains("deck nodes at 1 m: at most 600"), "{e}");
 }
 
 #[test]

@@ -561,13 +561,18 @@ pub async fn compute_response(
                 request.ground_motion
             ))
         })?;
-    for (field, value) in [("dt_s", request.dt_s), ("duration_s", request.duration_s)] {
+    for (field, value, range) in [
+        ("dt_s", request.dt_s, crate::bounds::RECORD_DT_S),
+        (
+            "duration_s",
+            request.duration_s,
+            crate::bounds::RUN_DURATION_S,
+        ),
+    ] {
         if let Some(v) = value {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(ApiError::BadRequest(format!(
-                    "{field}: {v}: give a positive number of seconds"
-                )));
-            }
+            range
+                .check(field, v)
+                .map_err(|e| ApiError::BadRequest(e.to_string()))?;
         }
     }
     if let Some(n) = request.modes {

@@ -17,7 +17,6 @@ use crate::operations::{sections, Section, Support};
 use crate::service::jobs::kinds::event::{BridgeOutcome, StoredTraffic};
 use crate::service::store::now_rfc3339;
 use crate::service::store::operations::ServiceInfo;
-use crate::sim::scenario::MAX_SPEED_M_S;
 use crate::study::{ExplicitRun, VehicleSpec};
 
 /// Most vehicles in one traffic snapshot.
@@ -177,11 +176,9 @@ pub(crate) async fn check_service(
     let lane_width_m = request
         .lane_width_m
         .unwrap_or(crate::study::spec::DEFAULT_LANE_WIDTH_M);
-    if !(lane_width_m.is_finite() && lane_width_m > 0.0 && lane_width_m <= 10.0) {
-        return Err(ApiError::BadRequest(format!(
-            "lane_width_m: {lane_width_m} is not a lane width (0 to 10 m)"
-        )));
-    }
+    crate::bounds::LANE_WIDTH_M
+        .check("lane_width_m", lane_width_m)
+        .map_err(|e| ApiError::BadRequest(e.to_string()))?;
     if let Some(s) = &request.station {
         if s.trim().is_empty() || s.chars().count() > 100 || s.chars().any(char::is_control) {
             return Err(ApiError::BadRequest(
@@ -371,13 +368,14 @@ async fn check_traffic(
                 v.chainage_m
             )));
         }
-        if !(v.speed_m_s.is_finite() && (0.0..=MAX_SPEED_M_S).contains(&v.speed_m_s)) {
-            return Err(ApiError::BadRequest(format!(
-                "{at}.speed_m_s: {} is not a speed from 0 to {MAX_SPEED_M_S} m/s",
-                v.speed_m_s
-            )));
-        }
-        if !(v.lane_offset_m.is_finite() && v.lane_offset_m.abs() <= 5.0 * lane_width_m) {
+        let bad = |e: crate::bounds::OutOfRange| ApiError::BadRequest(e.to_string());
+        crate::bounds::SPEED_M_S
+            .check(&format!("{at}.speed_m_s"), v.speed_m_s)
+            .map_err(bad)?;
+        crate::bounds::LANE_OFFSET_M
+            .check(&format!("{at}.lane_offset_m"), v.lane_offset_m)
+            .map_err(bad)?;
+        if v.lane_offset_m.abs() > 5.0 * lane_width_m {
             return Err(ApiError::BadRequest(format!(
                 "{at}.lane_offset_m: {} m is not a lane position on the deck",
                 v.lane_offset_m

@@ -82,6 +82,120 @@ pub struct ApiDoc;
 pub fn finish(api: &mut utoipa::openapi::OpenApi) {
     declare_common_errors(api);
     merge_flattened_objects(api);
+    state_ranges(api);
+}
+
+/// The ranges of [`crate::bounds`] as the schemas' and query parameters' `minimum` and
+/// `maximum` (`exclusiveMinimum`, `exclusiveMaximum`): the validation's own numbers.
+fn state_ranges(api: &mut utoipa::openapi::OpenApi) {
+    use crate::bounds::{QUERY_RANGES, SCHEMA_RANGES};
+    let mut doc = serde_json::to_value(&*api).expect("the OpenAPI document serializes");
+    for (schema, property, range) in SCHEMA_RANGES {
+        let node = &mut doc["components"]["schemas"][*schema];
+        assert!(
+            node.is_object(),
+            "bounds::SCHEMA_RANGES names no schema {schema}"
+        );
+        let found = for_properties(node, property, &mut |p| bound(p, range));
+        assert!(
+            found,
+            "bounds::SCHEMA_RANGES: {schema} has no number {property}"
+        );
+    }
+    for (path, item) in doc["paths"].as_object_mut().into_iter().flatten() {
+        for op in item
+            .as_object_mut()
+            .into_iter()
+            .flat_map(|m| m.values_mut())
+        {
+            let params = op.get_mut("parameters").and_then(|p| p.as_array_mut());
+            for param in params.into_iter().flatten() {
+                if param["in"] != "query" {
+                    continue;
+                }
+                let name = param["name"].as_str().unwrap_or_default().to_owned();
+                if let Some((_, _, range)) = QUERY_RANGES
+                    .iter()
+                    .find(|(p, n, _)| *n == name && (*p == "*" || p == path))
+                {
+                    bound(&mut param["schema"], range);
+                }
+            }
+        }
+    }
+    *api = serde_json::from_value(doc)
+        .unwrap_or_else(|e| panic!("the bounded OpenAPI document reads back: {e}"));
+}
+
+/// Calls `f` on each property `name` (`*`: each numeric one) of the object `node`, or of
+/// the objects of its `oneOf`; whether there was one.
+fn for_properties(
+    node: &mut serde_json::Value,
+    name: &str,
+    f: &mut dyn FnMut(&mut serde_json::Value),
+) -> bool {
+    let mut found = false;
+    if let Some(props) = node.get_mut("properties").and_then(|p| p.as_object_mut()) {
+        for (key, p) in props.iter_mut() {
+            if (name == "*" && is_number(p)) || key == name {
+                f(p);
+                found = true;
+            }
+        }
+    }
+    let branches = node.get_mut("oneOf").and_then(|b| b.as_array_mut());
+    for branch in branches.into_iter().flatten() {
+        found |= for_properties(branch, name, f);
+    }
+    found
+}
+
+/// Whether a schema is a number (or an array of numbers, or either nullable).
+fn is_number(node: &serde_json::Value) -> bool {
+    if node.get("items").is_some() {
+        return is_number(&node["items"]);
+    }
+    let numeric = |t: &serde_json::Value| t == "number" || t == "integer";
+    match &node["type"] {
+        serde_json::Value::Array(types) => types.iter().any(numeric),
+        t => numeric(t),
+    }
+}
+
+/// States `range` on a number, or on the innermost items of an array.
+fn bound(node: &mut serde_json::Value, range: &crate::bounds::Range) {
+    if node.get("items").is_some() {
+        return bound(&mut node["items"], range);
+    }
+    let integer = node["type"] == "integer"
+        || node["type"]
+            .as_array()
+            .is_some_and(|t| t.iter().any(|t| t == "integer"));
+    let number = |v: f64| -> serde_json::Value {
+        if integer {
+            (v as i64).into()
+        } else {
+            v.into()
+        }
+    };
+    let Some(map) = node.as_object_mut() else {
+        return;
+    };
+    for key in ["minimum", "maximum", "exclusiveMinimum", "exclusiveMaximum"] {
+        map.remove(key);
+    }
+    let low = if range.min_exclusive {
+        "exclusiveMinimum"
+    } else {
+        "minimum"
+    };
+    let high = if range.max_exclusive {
+        "exclusiveMaximum"
+    } else {
+        "maximum"
+    };
+    map.insert(low.into(), number(range.min));
+    map.insert(high.into(), number(range.max));
 }
 
 /// `#[serde(flatten)]` and newtype variants of tagged enums render as

@@ -7,7 +7,7 @@ use serde::Deserialize;
 use super::error::ApiError;
 
 /// Most items of one page.
-pub const MAX_LIMIT: i64 = 500;
+pub const MAX_LIMIT: i64 = crate::bounds::PAGE_LIMIT.max as i64;
 
 /// The paging query of a listing.
 #[derive(Debug, Deserialize, utoipa::IntoParams)]
@@ -15,7 +15,6 @@ pub const MAX_LIMIT: i64 = 500;
 #[into_params(parameter_in = Query)]
 pub struct PageQuery {
     /// At most this many (1 to 500, default 50).
-    #[param(minimum = 1, maximum = 500)]
     pub limit: Option<i64>,
     /// The cursor: `next_after` of the previous page (its last id).
     pub after: Option<String>,

@@ -117,12 +117,9 @@ fn default_decimation() -> usize {
 impl HistorySpec {
     /// The solver's request; the error names the bad channel.
     pub fn request(&self) -> Result<HistoryRequest, String> {
-        if !(1..=10_000).contains(&self.decimation) {
-            return Err(format!(
-                "history.decimation = {}: give 1 to 10000",
-                self.decimation
-            ));
-        }
+        crate::bounds::DECIMATION
+            .check_count("history.decimation", self.decimation)
+            .map_err(|e| e.to_string())?;
         let channels = match &self.channels {
             None => Channel::ALL.to_vec(),
             Some(names) => names
@@ -185,15 +182,15 @@ impl SimulationRequest {
         let options = self.solver.unwrap_or_default();
         options.validate().map_err(|e| e.to_string())?;
         if let Some(w) = self.lane_width_m {
-            if !(w.is_finite() && (2.0..=10.0).contains(&w)) {
-                return Err(format!(
-                    "lane_width_m = {w}: give a lane width of 2 to 10 m"
-                ));
-            }
+            crate::bounds::LANE_WIDTH_M
+                .check("lane_width_m", w)
+                .map_err(|e| e.to_string())?;
         }
-        if let Some(h) = &self.history {
-            h.request()?;
-        }
+        let history = self
+            .history
+            .as_ref()
+            .map(HistorySpec::request)
+            .transpose()?;
         self.vehicles
             .iter()
             .enumerate()
@@ -229,8 +226,28 @@ impl SimulationRequest {
                 scenario
                     .validate(field)
                     .map_err(|e: SimError| at(e.to_string()))?;
+                let (_, steps) = scenario
+                    .steps(&options, field)
+                    .map_err(|e| at(e.to_string()))?;
+                if let Some(h) = &history {
+                    check_history_size(steps, h).map_err(at)?;
+                }
                 Ok(scenario)
             })
             .collect()
     }
+}
+
+/// A run's time history fits in memory: at most [`crate::bounds::MAX_HISTORY_SAMPLES`]
+/// samples per channel.
+pub(crate) fn check_history_size(steps: usize, history: &HistoryRequest) -> Result<(), String> {
+    let samples = steps / history.decimation.max(1);
+    let most = crate::bounds::MAX_HISTORY_SAMPLES;
+    if samples > most {
+        return Err(format!(
+            "history.decimation = {}: the run takes {steps} steps, so its history would keep {samples} samples per channel; at most {most}: give a larger decimation or a shorter run",
+            history.decimation
+        ));
+    }
+    Ok(())
 }

@@ -391,10 +391,9 @@ pub async fn run_history(
             "no time histories of run {index} of simulation {id} (ask for them with \"history\" when submitting)"
         ))
     })?;
-    let step = query.decimation.unwrap_or(1);
-    if step == 0 {
-        return Err(ApiError::BadRequest("decimation must be at least 1".into()));
-    }
+    let step = crate::bounds::DECIMATION
+        .check_count("decimation", query.decimation.unwrap_or(1))
+        .map_err(|e| ApiError::BadRequest(e.to_string()))?;
     let accept = headers
         .get(header::ACCEPT)
         .and_then(|v| v.to_str().ok())

@@ -146,12 +146,27 @@ pub(crate) fn expand(
     fields: &[Arc<ExcitationField>],
 ) -> Result<Vec<StudyRun>, String> {
     let refs: Vec<&ExcitationField> = fields.iter().map(|f| f.as_ref()).collect();
-    request
-        .solver
-        .unwrap_or_default()
-        .validate()
-        .map_err(|e| format!("solver: {e}"))?;
-    request.spec.expand(&refs)
+    let options = request.solver.unwrap_or_default();
+    options.validate().map_err(|e| format!("solver: {e}"))?;
+    let runs = request.spec.expand(&refs)?;
+    let history = request
+        .history
+        .as_ref()
+        .map(|h| Ok::<_, String>((h.request(runs.len())?, &h.runs)))
+        .transpose()?;
+    for (i, run) in runs.iter().enumerate() {
+        let (_, steps) = run
+            .scenario
+            .steps(&options, refs[run.field])
+            .map_err(|e| format!("run {i}: {e}"))?;
+        if let Some((h, kept)) = &history {
+            if kept.contains(&i) {
+                super::request::check_history_size(steps, h)
+                    .map_err(|e| format!("run {i}: {e}"))?;
+            }
+        }
+    }
+    Ok(runs)
 }
 
 /// Custom vehicles named in the sweeps and runs become their parameters (as for a
@@ -390,11 +405,9 @@ pub async fn study_runs(
     headers: axum::http::HeaderMap,
 ) -> Result<Response, ApiError> {
     let limit = q.limit.unwrap_or(500);
-    if !(1..=5000).contains(&limit) {
-        return Err(ApiError::BadRequest(format!(
-            "limit = {limit}: give 1 to 5000"
-        )));
-    }
+    crate::bounds::STUDY_RUNS_LIMIT
+        .check("limit", limit as f64)
+        .map_err(|e| ApiError::BadRequest(e.to_string()))?;
     let (_, request, runs) = study_of(&state, &id, &tenant).await?;
     let page = state
         .shared

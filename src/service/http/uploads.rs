@@ -163,7 +163,10 @@ fn read_options(
                 })
             })
             .transpose()?,
-        dt_s,
+        dt_s: dt_s
+            .map(|dt| crate::bounds::RECORD_DT_S.check("dt_s", dt))
+            .transpose()
+            .map_err(|e| ApiError::BadRequest(e.to_string()))?,
     })
 }
 

@@ -239,14 +239,7 @@ pub fn run_class<'a>(
 
 /// What makes runs batchable together.
 fn same_class(a: &Scenario, b: &Scenario, options: &SolverOptions) -> bool {
-    let substeps = |s: &Scenario| {
-        if s.speed_m_s == 0.0 || s.driver.is_some() {
-            options.rest_substeps
-        } else {
-            1
-        }
-    };
-    substeps(a) == substeps(b) && a.vehicle == b.vehicle
+    a.substeps(options) == b.substeps(options) && a.vehicle == b.vehicle
 }
 
 /// Every run of `runs` (its field and scenario), in parallel on the current rayon pool,
