@@ -3006,7 +3006,19 @@ fn slow_and_huge_clients_are_cut_off_and_connections_are_bounded() {
     let Some(db) = Db::new(Backend::Sqlite) else {
         return;
     };
-    let s = Server::start(&db, &["--header-timeout-s", "2", "--max-connections", "12"]);
+    // One address here (loopback): the per-address limit as high as the total one, which
+    // `one_address_cannot_take_every_connection` tests.
+    let s = Server::start(
+        &db,
+        &[
+            "--header-timeout-s",
+            "2",
+            "--max-connections",
+            "12",
+            "--max-connections-per-ip",
+            "12",
+        ],
+    );
     let address = s.base.trim_start_matches("http://").to_owned();
     let trickle = |n: usize| -> Vec<std::net::TcpStream> {
         (0..n)
@@ -3263,4 +3275,77 @@ fn names_and_labels_refuse_control_characters_and_count_characters() {
     assert_eq!(r.status().as_u16(), 400);
     let p: Value = r.json().unwrap();
     assert!(p["detail"].as_str().unwrap().contains("it has 101"), "{p}");
+}
+
+/// One client address holds at most `--max-connections-per-ip` connections: its next is
+/// answered 503 (a problem document with Retry-After) at once, while another address is
+/// served as if nothing happened; once the first address's connections close, it is
+/// served again.
+#[test]
+fn one_address_cannot_take_every_connection() {
+    use std::io::{Read, Write};
+    let Some(db) = Db::new(Backend::Sqlite) else {
+        return;
+    };
+    let s = Server::start(
+        &db,
+        &[
+            "--header-timeout-s",
+            "20",
+            "--max-connections",
+            "12",
+            "--max-connections-per-ip",
+            "4",
+        ],
+    );
+    let address = s.base.trim_start_matches("http://").to_owned();
+    let held: Vec<std::net::TcpStream> = (0..4)
+        .map(|_| {
+            let mut c = std::net::TcpStream::connect(&address).unwrap();
+            c.write_all(b"GET /healthz HTTP/1.1\r\nHost: x\r\n")
+                .unwrap();
+            c
+        })
+        .collect();
+    std::thread::sleep(Duration::from_millis(300));
+    // The fifth from the same address: refused at once.
+    let start = Instant::now();
+    let mut c = std::net::TcpStream::connect(&address).unwrap();
+    c.write_all(b"GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n")
+        .unwrap();
+    c.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
+    let mut answer = String::new();
+    let _ = c.read_to_string(&mut answer);
+    let head = answer.to_ascii_lowercase();
+    assert!(
+        head.starts_with("http/1.1 503")
+            && head.contains("application/problem+json")
+            && head.contains("retry-after: 1")
+            && answer.contains("--max-connections-per-ip"),
+        "{answer}"
+    );
+    assert!(
+        start.elapsed() < Duration::from_secs(2),
+        "{:?}",
+        start.elapsed()
+    );
+    // Another address (Linux routes all of 127/8 to loopback) is served at once.
+    let other = reqwest::blocking::Client::builder()
+        .local_address(std::net::IpAddr::from([127, 0, 0, 2]))
+        .timeout(Duration::from_secs(5))
+        .build()
+        .unwrap();
+    let start = Instant::now();
+    let r = other.get(s.url("/healthz")).send().unwrap();
+    assert_eq!(r.status().as_u16(), 200);
+    assert!(
+        start.elapsed() < Duration::from_secs(1),
+        "{:?}",
+        start.elapsed()
+    );
+    // Its connections closed, the first address is served again.
+    drop(held);
+    std::thread::sleep(Duration::from_millis(300));
+    let r = client().get(s.url("/healthz")).send().unwrap();
+    assert_eq!(r.status().as_u16(), 200);
 }

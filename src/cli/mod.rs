@@ -83,6 +83,11 @@ struct ServeArgs {
     /// open-file limit less 64, at most 4096).
     #[arg(long, env = "QUAKEDRIVE_MAX_CONNECTIONS")]
     max_connections: Option<usize>,
+    /// Connections one client address may hold open at once; beyond, 503 with
+    /// Retry-After at once (default: half of --max-connections), so that one host cannot
+    /// take every connection from the others.
+    #[arg(long, env = "QUAKEDRIVE_MAX_CONNECTIONS_PER_IP")]
+    max_connections_per_ip: Option<usize>,
     /// Uploads parsed at once; beyond, 503 with Retry-After.
     #[arg(long, env = "QUAKEDRIVE_MAX_UPLOADS", default_value_t = 4)]
     max_uploads: usize,
@@ -864,6 +869,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 max_requests,
                 header_timeout_s,
                 max_connections,
+                max_connections_per_ip,
                 max_uploads,
                 min_upload_rate_kib_s,
                 shutdown_grace_s,
@@ -895,11 +901,18 @@ fn run(cli: Cli) -> Result<(), String> {
                 cors_origins,
                 request_timeout_s,
                 max_requests,
-                connections: crate::service::http::serve::ConnectionLimits {
-                    header_timeout: std::time::Duration::from_secs(header_timeout_s.max(1)),
-                    max_connections: max_connections.unwrap_or_else(
-                        crate::service::http::serve::ConnectionLimits::default_max_connections,
-                    ),
+                connections: {
+                    use crate::service::http::serve::ConnectionLimits;
+                    let max_connections = max_connections
+                        .unwrap_or_else(ConnectionLimits::default_max_connections)
+                        .max(1);
+                    ConnectionLimits {
+                        header_timeout: std::time::Duration::from_secs(header_timeout_s.max(1)),
+                        max_connections,
+                        max_connections_per_ip: max_connections_per_ip
+                            .unwrap_or(max_connections / 2)
+                            .clamp(1, max_connections),
+                    }
                 },
                 max_uploads,
                 min_upload_bytes_per_s: min_upload_rate_kib_s.saturating_mul(1024),

@@ -356,6 +356,6 @@ const COMMON_ERRORS: &[(&str, u16, &str)] = &[
     ("UriTooLong", 414, "The path and query are longer than 8 KiB"),
     ("HeadersTooLarge", 431, "The request's headers are more than 100 fields or 64 KiB"),
     ("UnsupportedMediaType", 415, "The body is not `application/json`"),
-    ("Overloaded", 503, "The server is at its limit of requests, uploads or queued jobs; retry after `Retry-After` seconds"),
+    ("Overloaded", 503, "The server is at its limit of requests, uploads or queued jobs, or your address at its limit of open connections (`--max-connections-per-ip`); retry after `Retry-After` seconds"),
     ("InsufficientStorage", 507, "The database's disk is full: nothing of the request was stored; retry after `Retry-After` seconds, once space is freed"),
 ];

@@ -4,17 +4,22 @@
 //! `max_connections` connections are open at once: beyond that, new connections wait in
 //! the kernel's backlog instead of taking the file descriptors the database and the
 //! uploads need (the process would otherwise fail to accept anything, `/healthz`
-//! included, once it ran out of them).
+//! included, once it ran out of them). One client address holds at most
+//! `max_connections_per_ip` of them: its next one is answered 503 at once and closed, so
+//! a single host (or a NAT of trickling clients) cannot starve the others.
 
+use std::collections::HashMap;
 use std::future::Future;
-use std::sync::Arc;
+use std::net::IpAddr;
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use axum::Router;
 use hyper_util::rt::{TokioIo, TokioTimer};
 use hyper_util::server::graceful::GracefulShutdown;
 use hyper_util::service::TowerToHyperService;
-use tokio::net::TcpListener;
+use tokio::io::{AsyncReadExt, AsyncWriteExt};
+use tokio::net::{TcpListener, TcpStream};
 use tokio::sync::Semaphore;
 use tower::ServiceExt;
 
@@ -26,6 +31,68 @@ pub struct ConnectionLimits {
     pub header_timeout: Duration,
     /// Connections open at once.
     pub max_connections: usize,
+    /// Connections open at once from one client address.
+    pub max_connections_per_ip: usize,
+}
+
+/// The connections open per client address.
+#[derive(Debug, Default, Clone)]
+struct PerAddress(Arc<Mutex<HashMap<IpAddr, usize>>>);
+
+/// One connection counted against its address, until dropped.
+struct Counted {
+    open: PerAddress,
+    ip: IpAddr,
+}
+
+impl PerAddress {
+    /// Counts a connection from `ip`, unless it already holds `most`.
+    fn enter(&self, ip: IpAddr, most: usize) -> Option<Counted> {
+        let mut open = self.0.lock().unwrap_or_else(|e| e.into_inner());
+        let n = open.entry(ip).or_insert(0);
+        if *n >= most {
+            return None;
+        }
+        *n += 1;
+        Some(Counted {
+            open: self.clone(),
+            ip,
+        })
+    }
+}
+
+impl Drop for Counted {
+    fn drop(&mut self) {
+        let mut open = self.open.0.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(n) = open.get_mut(&self.ip) {
+            *n -= 1;
+            if *n == 0 {
+                open.remove(&self.ip);
+            }
+        }
+    }
+}
+
+/// Answers a connection over its address's limit with 503 and closes it, reading what
+/// the client sends for up to a second first so that it reads the answer instead of a
+/// reset.
+async fn refuse(mut stream: TcpStream, most: usize) {
+    let body = format!(
+        r#"{{"type":"about:blank","title":"Service Unavailable","status":503,"detail":"this address already holds {most} open connections, the most one client may (--max-connections-per-ip); close one or retry after 1 s"}}"#
+    );
+    let answer = format!(
+        "HTTP/1.1 503 Service Unavailable\r\ncontent-type: application/problem+json\r\nretry-after: 1\r\nconnection: close\r\ncontent-length: {}\r\n\r\n{body}",
+        body.len()
+    );
+    let mut head = [0u8; 4096];
+    let _ = tokio::time::timeout(Duration::from_millis(200), stream.read(&mut head)).await;
+    if stream.write_all(answer.as_bytes()).await.is_ok() {
+        let _ = stream.shutdown().await;
+        let _ = tokio::time::timeout(Duration::from_secs(1), async {
+            while matches!(stream.read(&mut head).await, Ok(n) if n > 0) {}
+        })
+        .await;
+    }
 }
 
 impl ConnectionLimits {
@@ -76,6 +143,8 @@ pub async fn serve(
         .max_buf_size(1 << 20)
         .max_headers(4 * super::api::MAX_HEADER_FIELDS);
     let slots = Arc::new(Semaphore::new(limits.max_connections.max(1)));
+    let per_address = PerAddress::default();
+    let per_ip = limits.max_connections_per_ip.max(1);
     let graceful = GracefulShutdown::new();
     let mut shutdown = std::pin::pin!(shutdown);
     loop {
@@ -87,9 +156,9 @@ pub async fn serve(
             },
             () = &mut shutdown => break,
         };
-        let stream = tokio::select! {
+        let (stream, peer) = tokio::select! {
             accepted = listener.accept() => match accepted {
-                Ok((stream, _)) => stream,
+                Ok(accepted) => accepted,
                 Err(e) => {
                     // Out of file descriptors or a connection reset before it was
                     // accepted: wait a moment instead of spinning on the error.
@@ -101,6 +170,14 @@ pub async fn serve(
             () = &mut shutdown => break,
         };
         let _ = stream.set_nodelay(true);
+        let Some(counted) = per_address.enter(peer.ip(), per_ip) else {
+            tracing::debug!(peer = %peer.ip(), "connection over the per-address limit refused");
+            tokio::spawn(async move {
+                refuse(stream, per_ip).await;
+                drop(slot);
+            });
+            continue;
+        };
         let service = TowerToHyperService::new(app.clone().map_request(
             |r: axum::http::Request<hyper::body::Incoming>| r.map(axum::body::Body::new),
         ));
@@ -109,6 +186,7 @@ pub async fn serve(
             if let Err(e) = connection.await {
                 tracing::debug!(error = %e, "connection ended with an error");
             }
+            drop(counted);
             drop(slot);
         });
     }
