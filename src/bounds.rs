@@ -206,8 +206,16 @@ pub const NOMINAL_LOAD_SCALE: Range = Range::closed(0.05, 20.0, "");
 pub const TYRE_NOMINAL_LOAD_N: Range = Range::closed(100.0, 1.0e6, "N");
 /// R0 of a Magic Formula set.
 pub const TYRE_RADIUS_M: Range = Range::closed(0.1, 2.0, "m");
-/// Any other Magic Formula coefficient: published sets stay within |x| < 100.
+/// Any other Magic Formula coefficient: published sets stay within |x| < 1000 (qEz5 of
+/// the 315/80 R22.5 truck set is -645).
 pub const TYRE_COEFFICIENT: Range = Range::closed(-1000.0, 1000.0, "");
+/// The horizontal and vertical shifts at zero camber (pHx1-2, pVx1-2, pHy1-2, pVy1-2,
+/// qHz1-2): fractions of the slip or of the load, a few per cent in published sets; a
+/// shift of more than the load itself pushes a vehicle at rest sideways.
+pub const TYRE_SHIFT_COEFFICIENT: Range = Range::closed(-1.0, 1.0, "");
+/// The exponent of Kx's load dependence, exp(pKx3 dfz): beyond it the slip stiffness
+/// overflows under load transfer.
+pub const TYRE_EXPONENT: Range = Range::closed(-10.0, 10.0, "");
 /// The coefficients that must be positive (C, Kx/Fz, pKy2, qDz1).
 pub const TYRE_POSITIVE_COEFFICIENT: Range = Range::closed(1.0e-3, 1000.0, "");
 
@@ -393,6 +401,17 @@ pub const SCHEMA_RANGES: &[(&str, &str, Range)] = &[
     ("LongitudinalCoefficients", "*", TYRE_COEFFICIENT),
     ("LateralCoefficients", "*", TYRE_COEFFICIENT),
     ("AligningCoefficients", "*", TYRE_COEFFICIENT),
+    ("LongitudinalCoefficients", "pkx3", TYRE_EXPONENT),
+    ("LongitudinalCoefficients", "phx1", TYRE_SHIFT_COEFFICIENT),
+    ("LongitudinalCoefficients", "phx2", TYRE_SHIFT_COEFFICIENT),
+    ("LongitudinalCoefficients", "pvx1", TYRE_SHIFT_COEFFICIENT),
+    ("LongitudinalCoefficients", "pvx2", TYRE_SHIFT_COEFFICIENT),
+    ("LateralCoefficients", "phy1", TYRE_SHIFT_COEFFICIENT),
+    ("LateralCoefficients", "phy2", TYRE_SHIFT_COEFFICIENT),
+    ("LateralCoefficients", "pvy1", TYRE_SHIFT_COEFFICIENT),
+    ("LateralCoefficients", "pvy2", TYRE_SHIFT_COEFFICIENT),
+    ("AligningCoefficients", "qhz1", TYRE_SHIFT_COEFFICIENT),
+    ("AligningCoefficients", "qhz2", TYRE_SHIFT_COEFFICIENT),
     (
         "LongitudinalCoefficients",
         "pcx1",

@@ -319,27 +319,40 @@ fn send_json(c: &Client, s: &Server, method: &str, path: &str, body: &Value) -> 
     )
 }
 
-/// A simulation's job, followed to its end: sound when it succeeded and its runs'
-/// measures are all numbers.
-fn simulation_is_sound(c: &Client, s: &Server, answer: &Value) -> Result<(), String> {
+/// A job (`kind`: `simulations`, `studies`) followed to its end: sound when it
+/// succeeded and its runs (at `/v1/{kind}/{id}/{results}`) have every measure a number.
+fn job_is_sound(
+    c: &Client,
+    s: &Server,
+    answer: &Value,
+    kind: &str,
+    results: &str,
+) -> Result<(), String> {
     let id = answer["id"].as_str().ok_or("no job id")?;
-    let job = finished(c, s, &format!("/v1/simulations/{id}"));
+    let job = finished(c, s, &format!("/v1/{kind}/{id}"));
     if job["state"] != "succeeded" {
         return Err(format!("the job {}: {}", job["state"], job["error"]));
     }
-    let result: Value = c
-        .get(s.url(&format!("/v1/simulations/{id}/result")))
+    let out: Value = c
+        .get(s.url(&format!("/v1/{kind}/{id}/{results}")))
         .send()
         .unwrap()
         .json()
         .unwrap();
+    if out["runs"].as_array().is_none_or(|r| r.is_empty()) {
+        return Err(format!("no runs: {out}"));
+    }
     let mut nulls = Vec::new();
-    nulls_in(&result, "result", MEASURES, &mut nulls);
+    nulls_in(&out, results, MEASURES, &mut nulls);
     if nulls.is_empty() {
         Ok(())
     } else {
         Err(format!("non-finite measures: {nulls:?}"))
     }
+}
+
+fn simulation_is_sound(c: &Client, s: &Server, answer: &Value) -> Result<(), String> {
+    job_is_sound(c, s, answer, "simulations", "result")
 }
 
 /// Measures every run has, whatever happened in it.
@@ -419,6 +432,38 @@ fn every_number_of_a_simulation_is_refused_by_name_or_runs_soundly() {
             &mut |a| simulation_is_sound(&c, &s, a),
         );
     }
+    // A vehicle of one's own, as a patch on a preset: each accepted one runs.
+    let (doc, schema) = body_schema(&c, &s, "post", "/v1/vehicles");
+    let mut n = 0;
+    walk.run(
+        "vehicle",
+        &doc,
+        &schema,
+        &json!({"name": "walked", "base": "car",
+                "params": {"body_mass_kg": 1500.0, "cg_height_m": 0.5, "friction_coefficient": 0.9}}),
+        &|_| true,
+        &mut |b| {
+            n += 1;
+            let mut b = b.clone();
+            b["name"] = json!(format!("walked-{n}"));
+            send_json(&c, &s, "POST", "/v1/vehicles", &b)
+        },
+        &mut |a| {
+            let name = a["name"].as_str().ok_or_else(|| format!("no name: {a}"))?;
+            let (code, job) = send_json(
+                &c,
+                &s,
+                "POST",
+                "/v1/simulations",
+                &json!({"field": "example", "vehicles": [{"vehicle": name, "speed_m_s": 20.0,
+                        "duration_s": 4.0, "window": {"kind": "explicit", "start_s": 1.0, "end_s": 4.0}}]}),
+            );
+            if code != 202 {
+                return Err(format!("a run with it is refused: {code} {job}"));
+            }
+            simulation_is_sound(&c, &s, &job)
+        },
+    );
     walk.assert_sound(
         "simulation",
         &[
@@ -448,32 +493,6 @@ fn every_number_of_a_simulation_is_refused_by_name_or_runs_soundly() {
             "qbz1",
         ],
     );
-}
-
-/// A study's job, followed to its end: sound when it succeeded and every run's measures
-/// are numbers.
-fn study_is_sound(c: &Client, s: &Server, answer: &Value) -> Result<(), String> {
-    let id = answer["id"].as_str().ok_or("no job id")?;
-    let job = finished(c, s, &format!("/v1/studies/{id}"));
-    if job["state"] != "succeeded" {
-        return Err(format!("the study {}: {}", job["state"], job["error"]));
-    }
-    let runs: Value = c
-        .get(s.url(&format!("/v1/studies/{id}/runs")))
-        .send()
-        .unwrap()
-        .json()
-        .unwrap();
-    let mut nulls = Vec::new();
-    nulls_in(&runs, "runs", MEASURES, &mut nulls);
-    if runs["runs"].as_array().is_none_or(|r| r.is_empty()) {
-        return Err(format!("no runs: {runs}"));
-    }
-    if nulls.is_empty() {
-        Ok(())
-    } else {
-        Err(format!("non-finite measures: {nulls:?}"))
-    }
 }
 
 #[test]
@@ -506,7 +525,7 @@ fn every_number_of_a_study_is_refused_by_name_or_runs_soundly() {
         &base,
         &|_| true,
         &mut |b| send_json(&c, &s, "POST", "/v1/studies", b),
-        &mut |a| study_is_sound(&c, &s, a),
+        &mut |a| job_is_sound(&c, &s, a, "studies", "runs"),
     );
     walk.assert_sound(
         "study",
@@ -629,6 +648,32 @@ fn every_number_of_a_bridge_model_is_refused_by_name_or_makes_a_sound_model() {
             &mut |a| model_is_sound(&c, &s, a),
         );
     }
+    // The response of a model: its step, length and modes.
+    let (code, model) = send_json(
+        &c,
+        &s,
+        "POST",
+        "/v1/bridge-models?name=responding",
+        &json!({"nodes": [{"id": "1", "chainage_m": 0.0}, {"id": "2", "chainage_m": 25.0},
+                          {"id": "3", "chainage_m": 50.0}],
+                "modes": [{"period_s": 0.8, "damping_ratio": 0.02, "participation": [0.0, 1.0, 0.0],
+                           "shape": [[0.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 0.0]]}]}),
+    );
+    assert_eq!(code, 201, "{model}");
+    let responses = format!(
+        "/v1/bridge-models/{}/responses",
+        model["bridge_model"]["id"].as_str().unwrap()
+    );
+    let (doc, schema) = body_schema(&c, &s, "post", "/v1/bridge-models/{id}/responses");
+    walk.run(
+        "response",
+        &doc,
+        &schema,
+        &json!({"ground_motion": "example-viaduct-record", "dt_s": 0.01, "duration_s": 6.0, "modes": 1}),
+        &|_| true,
+        &mut |b| send_json(&c, &s, "POST", &responses, b),
+        &mut |a| response_is_sound(&c, &s, a),
+    );
     walk.assert_sound(
         "bridge model",
         &[
@@ -656,6 +701,9 @@ fn every_number_of_a_bridge_model_is_refused_by_name_or_makes_a_sound_model() {
             "modal_mass_kg",
             "total_mass_kg",
             "moving_mass_kg",
+            "dt_s",
+            "duration_s",
+            "modes",
         ],
     );
 }

@@ -851,6 +851,21 @@ fn validate(c: &MagicFormulaCoefficients, s: &TyreScaling) -> Result<(), SimErro
     for (field, value) in all {
         b::TYRE_COEFFICIENT.check(field, value)?;
     }
+    b::TYRE_EXPONENT.check("tyre.longitudinal.pkx3", x.pkx3)?;
+    for (field, value) in [
+        ("tyre.longitudinal.phx1", x.phx1),
+        ("tyre.longitudinal.phx2", x.phx2),
+        ("tyre.longitudinal.pvx1", x.pvx1),
+        ("tyre.longitudinal.pvx2", x.pvx2),
+        ("tyre.lateral.phy1", y.phy1),
+        ("tyre.lateral.phy2", y.phy2),
+        ("tyre.lateral.pvy1", y.pvy1),
+        ("tyre.lateral.pvy2", y.pvy2),
+        ("tyre.aligning.qhz1", z.qhz1),
+        ("tyre.aligning.qhz2", z.qhz2),
+    ] {
+        b::TYRE_SHIFT_COEFFICIENT.check(field, value)?;
+    }
     // C must be positive for the curve to rise from zero; a negative Kx/Fz or trail has no
     // sign convention that would make it physical, and pKy2 <= 0 makes Kyα singular.
     b::TYRE_POSITIVE_COEFFICIENT.check("tyre.longitudinal.pcx1", x.pcx1)?;

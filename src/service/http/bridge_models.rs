@@ -584,6 +584,16 @@ pub async fn compute_response(
         }
     }
     let dt = request.dt_s.unwrap_or(ground.0.dt_s);
+    if let Some(d) = request.duration_s {
+        // A response is at least two output steps: one to interpolate between.
+        if d < dt {
+            return Err(ApiError::BadRequest(format!(
+                "duration_s = {}: give at least one output step, dt_s = {} s",
+                crate::bounds::Number(d),
+                crate::bounds::Number(dt)
+            )));
+        }
+    }
     // The default goes on up to 5 s past the record (to the default window's end), so
     // bound the size by that.
     let duration = request.duration_s.unwrap_or(ground.0.duration_s + 5.0);

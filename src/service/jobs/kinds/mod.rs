@@ -30,3 +30,19 @@ pub(crate) async fn run(shared: &Arc<Shared>, claim: &Claim, stop: &Arc<AtomicBo
         _ => simulation::run(shared, claim, stop).await,
     }
 }
+
+/// A run's summary as it is stored. JSON has no NaN or infinity (serde writes them as
+/// `null`, which would not read back): a run whose numbers left the finite ones, as
+/// parameters at the edges of their ranges can drive the solver, fails with that said
+/// instead of being stored as a result no one could read.
+pub(crate) fn summary_json(summary: &crate::sim::RiskSummary) -> Result<String, String> {
+    let text = serde_json::to_string(summary).map_err(|e| e.to_string())?;
+    match serde_json::from_str::<crate::sim::RiskSummary>(&text) {
+        Ok(_) => Ok(text),
+        Err(_) => Err(
+            "the solver diverged: the run's summary holds a number that is not finite; \
+             the vehicle's parameters drive it beyond what the model integrates"
+                .to_owned(),
+        ),
+    }
+}

@@ -100,7 +100,7 @@ async fn run_summaries(
             solve_all(&runs, &options, level, &stop, &|i, result| {
                 let text = result
                     .map_err(|e| e.to_string())
-                    .and_then(|s| serde_json::to_string(&s).map_err(|e| e.to_string()));
+                    .and_then(|s| super::summary_json(&s));
                 let _ = tx.send((i, text));
             });
         })
@@ -151,6 +151,6 @@ fn run_one(
         }
     }
     let out = sim.finish();
-    let summary = serde_json::to_string(&out.summary).map_err(|e| e.to_string())?;
+    let summary = super::summary_json(&out.summary)?;
     Ok(Some((summary, history.map(|_| out.history))))
 }

@@ -54,10 +54,16 @@ pub(crate) async fn run(shared: &Arc<Shared>, claim: &Claim, stop: &Arc<AtomicBo
             let refs: Vec<&ExcitationField> = fields.iter().map(|f| f.as_ref()).collect();
             study::run_all(&refs, &runs, &todo, &options, level, &stop, &|i, result| {
                 match result {
-                    Ok(summary) => {
-                        let text = serde_json::to_string(&summary).unwrap_or_default();
-                        let _ = tx.send((i, text));
-                    }
+                    Ok(summary) => match super::summary_json(&summary) {
+                        Ok(text) => {
+                            let _ = tx.send((i, text));
+                        }
+                        Err(e) => {
+                            let mut f = failure.lock().unwrap_or_else(|p| p.into_inner());
+                            f.get_or_insert_with(|| format!("run {i}: {e}"));
+                            stop.store(true, Ordering::SeqCst);
+                        }
+                    },
                     Err(e) => {
                         // One bad run fails the study: stop the others.
                         let mut f = failure.lock().unwrap_or_else(|p| p.into_inner());
@@ -126,7 +132,10 @@ pub(crate) async fn run(shared: &Arc<Shared>, claim: &Claim, stop: &Arc<AtomicBo
             .await;
         match run {
             Some(Ok(out)) => {
-                let summary = serde_json::to_string(&out.summary).unwrap_or_default();
+                let summary = match super::summary_json(&out.summary) {
+                    Ok(summary) => summary,
+                    Err(e) => return Outcome::Failed(format!("run {i}: {e}")),
+                };
                 if let Err(e) = shared
                     .store
                     .put_run(&id, i, &summary, Some(&out.history))
