@@ -355,6 +355,22 @@ fn simulation_is_sound(c: &Client, s: &Server, answer: &Value) -> Result<(), Str
     job_is_sound(c, s, answer, "simulations", "result")
 }
 
+/// A 4 s run of `vehicle` at 20 m/s in `field` (window 1 to 4 s), followed to its end.
+fn a_run_is_sound(c: &Client, s: &Server, field: Value, vehicle: &str) -> Result<(), String> {
+    let (code, job) = send_json(
+        c,
+        s,
+        "POST",
+        "/v1/simulations",
+        &json!({"field": field, "vehicles": [{"vehicle": vehicle, "speed_m_s": 20.0,
+                "duration_s": 4.0, "window": {"kind": "explicit", "start_s": 1.0, "end_s": 4.0}}]}),
+    );
+    if code != 202 {
+        return Err(format!("a run with it is refused: {code} {job}"));
+    }
+    simulation_is_sound(c, s, &job)
+}
+
 /// Measures every run has, whatever happened in it.
 const MEASURES: &[&str] = &[
     "max_lateral_displacement_m",
@@ -450,18 +466,7 @@ fn every_number_of_a_simulation_is_refused_by_name_or_runs_soundly() {
         },
         &mut |a| {
             let name = a["name"].as_str().ok_or_else(|| format!("no name: {a}"))?;
-            let (code, job) = send_json(
-                &c,
-                &s,
-                "POST",
-                "/v1/simulations",
-                &json!({"field": "example", "vehicles": [{"vehicle": name, "speed_m_s": 20.0,
-                        "duration_s": 4.0, "window": {"kind": "explicit", "start_s": 1.0, "end_s": 4.0}}]}),
-            );
-            if code != 202 {
-                return Err(format!("a run with it is refused: {code} {job}"));
-            }
-            simulation_is_sound(&c, &s, &job)
+            a_run_is_sound(&c, &s, json!("example"), name)
         },
     );
     walk.assert_sound(
@@ -837,19 +842,7 @@ fn every_number_of_a_synthetic_record_and_of_the_queries_is_refused_by_name_or_s
                 .as_str()
                 .or(a["id"].as_str())
                 .ok_or_else(|| format!("no record id: {a}"))?;
-            let (code, job) = send_json(
-                &c,
-                &s,
-                "POST",
-                "/v1/simulations",
-                &json!({"field": {"ground_motion": id},
-                        "vehicles": [{"vehicle": "car", "speed_m_s": 20.0, "duration_s": 6.0,
-                                      "window": {"kind": "explicit", "start_s": 0.0, "end_s": 6.0}}]}),
-            );
-            if code != 202 {
-                return Err(format!("a run on it is refused: {code} {job}"));
-            }
-            simulation_is_sound(&c, &s, &job)
+            a_run_is_sound(&c, &s, json!({"ground_motion": id}), "car")
         },
     );
     walk.assert_sound(
