@@ -90,9 +90,9 @@ fn viaduct(spans: usize, per_span: usize) -> quakedrive::viaduct::ViaductSpec {
     let mut spec = quakedrive::example::viaduct::viaduct_spec();
     let column = spec.supports[1].clone();
     spec.spans_m = vec![69.0; spans];
-    spec.supports = std::iter::once(quakedrive::viaduct::Support::Roller)
+    spec.supports = std::iter::once(quakedrive::viaduct::Support::ROLLER)
         .chain(std::iter::repeat_n(column, spans - 1))
-        .chain(std::iter::once(quakedrive::viaduct::Support::Roller))
+        .chain(std::iter::once(quakedrive::viaduct::Support::ROLLER))
         .collect();
     spec.node_spacing_m = 69.0 / per_span as f64;
     spec

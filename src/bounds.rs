@@ -273,6 +273,17 @@ pub const COLUMN_HEIGHT_M: Range = Range::closed(0.5, 500.0, "m");
 pub const SPRING_N_M: Range = Range::closed(0.0, 1.0e15, "N/m");
 /// A rotational support spring.
 pub const ROTATIONAL_SPRING_N_M_RAD: Range = Range::closed(0.0, 1.0e15, "N m/rad");
+/// A column's beam elements along its height.
+pub const COLUMN_ELEMENTS: Range = Range::closed(1.0, 50.0, "");
+/// A mass lumped at a column's top (a pier cap).
+pub const LUMPED_MASS_KG: Range = Range::closed(0.0, 1.0e9, "kg");
+/// A lumped mass's rotary inertia.
+pub const ROTARY_INERTIA_KG_M2: Range = Range::closed(0.0, 1.0e12, "kg m^2");
+/// Rayleigh damping's mass-proportional coefficient (0.5 gives 5 % at 0.8 Hz alone).
+pub const RAYLEIGH_A0_1_S: Range = Range::closed(0.0, 100.0, "1/s");
+/// Rayleigh damping's stiffness-proportional coefficient (0.003 gives 5 % at 5.3 Hz
+/// alone).
+pub const RAYLEIGH_A1_S: Range = Range::closed(0.0, 1.0, "s");
 /// A structure's damping ratio, as a fraction of critical (not per cent).
 pub const DAMPING_RATIO: Range = Range::closed(0.0, 0.5, "");
 /// A mode's damping ratio: above 1 is an overdamped high mode, as stiffness-
@@ -453,6 +464,15 @@ pub const SCHEMA_RANGES: &[(&str, &str, Range)] = &[
     ("Support", "i_y_m4", INERTIA_M4),
     ("Support", "j_m4", INERTIA_M4),
     ("Support", "mass_kg_m", COLUMN_MASS_KG_M),
+    ("Support", "elements", COLUMN_ELEMENTS),
+    ("Support", "lumped_mass_kg", LUMPED_MASS_KG),
+    ("Support", "rotary_inertia_kg_m2", ROTARY_INERTIA_KG_M2),
+    ("AxisStiffness", "x", SPRING_N_M),
+    ("AxisStiffness", "y", SPRING_N_M),
+    ("AxisStiffness", "z", SPRING_N_M),
+    ("Damping", "ratio", DAMPING_RATIO),
+    ("RayleighDamping", "a0", RAYLEIGH_A0_1_S),
+    ("RayleighDamping", "a1", RAYLEIGH_A1_S),
     ("Mode", "period_s", PERIOD_S),
     ("Mode", "damping_ratio", MODE_DAMPING_RATIO),
     ("Mode", "modal_mass_kg", STRUCTURE_MASS_KG),

@@ -624,6 +624,20 @@ fn every_number_of_a_bridge_model_is_refused_by_name_or_makes_a_sound_model() {
         "damping_ratio": 0.02, "max_frequency_hz": 20.0, "max_modes": 8,
         "supports": [{"type": "springs", "k_n_m": [1.0e9, 1.0e9, 1.0e9], "k_rot_n_m_rad": [0.0, 1.0e8, 0.0]},
                      column, {"type": "roller"}]}});
+    // Girders on bearings: a rigid base, a column with a pier cap, Rayleigh damping.
+    let bearing = json!({"stiffness_n_m": {"x": 5.0e7, "y": 1.0e9, "z": 5.0e9},
+                         "rotational_stiffness_n_m_rad": {"x": 5.0e9, "y": 1.0e6, "z": 1.0e6}});
+    let on_bearings = json!({"viaduct": {
+        "spans_m": [30.0, 30.0],
+        "section": {"e_pa": 2.0e11, "g_pa": 7.7e10, "a_m2": 0.8, "i_y_m4": 1.0, "i_z_m4": 6.0, "j_m4": 0.5},
+        "mass_kg_m": 12000.0, "node_spacing_m": 5.0, "max_frequency_hz": 20.0,
+        "damping": {"rayleigh": {"a0": 0.2, "a1": 0.003}},
+        "supports": [{"type": "fixed", "bearing": bearing},
+                     {"type": "column", "height_m": 10.0, "e_pa": 3.0e10, "g_pa": 1.25e10,
+                      "a_m2": 4.0, "i_x_m4": 1.3, "i_y_m4": 1.3, "j_m4": 2.2, "mass_kg_m": 10000.0,
+                      "elements": 3, "bearing": bearing, "lumped_mass_kg": 1.0e5,
+                      "rotary_inertia_kg_m2": [1.0e6, 3.0e5, 1.0e6]},
+                     {"type": "fixed", "bearing": bearing}]}});
     let modal = json!({
         "nodes": [{"id": "1", "chainage_m": 0.0}, {"id": "2", "chainage_m": 25.0},
                   {"id": "3", "chainage_m": 50.0}],
@@ -633,7 +647,11 @@ fn every_number_of_a_bridge_model_is_refused_by_name_or_makes_a_sound_model() {
         "total_mass_kg": 1.0e6, "moving_mass_kg": [1.0e6, 1.0e6, 1.0e6]});
     let mut walk = Walk::default();
     let mut n = 0;
-    for (what, base) in [("viaduct", viaduct), ("modal model", modal)] {
+    for (what, base) in [
+        ("viaduct", viaduct),
+        ("viaduct on bearings", on_bearings),
+        ("modal model", modal),
+    ] {
         walk.run(
             what,
             &doc,

@@ -33,10 +33,16 @@ pub fn viaduct_spec() -> ViaductSpec {
         i_y_m4: 6.75,
         j_m4: 11.4,
         mass_kg_m: 22_500.0,
+        // One element: the default as it was first stored, so that every reference
+        // computed on it holds (docs/model.md, "Built-in viaduct").
+        elements: Some(1),
+        bearing: None,
+        lumped_mass_kg: None,
+        rotary_inertia_kg_m2: None,
     };
-    let mut supports = vec![Support::Roller];
+    let mut supports = vec![Support::ROLLER];
     supports.extend(std::iter::repeat_n(Support::Column(column), SPANS - 1));
-    supports.push(Support::Roller);
+    supports.push(Support::ROLLER);
     ViaductSpec {
         spans_m: vec![LENGTH_M / SPANS as f64; SPANS],
         section: Section {
@@ -51,7 +57,8 @@ pub fn viaduct_spec() -> ViaductSpec {
         torsional_inertia_kg_m: None,
         supports,
         node_spacing_m: 15.0,
-        damping_ratio: 0.05,
+        damping_ratio: Some(0.05),
+        damping: None,
         max_frequency_hz: 50.0,
         max_modes: None,
     }

@@ -7,13 +7,13 @@
 
 use nalgebra::DMatrix;
 
-use super::{Support, ViaductSpec};
+use super::{Bearing, Column, Support, ViaductSpec};
 
 /// One of the two decoupled problems.
 pub(super) struct Plane {
     /// `in-plane (X, Z)` or `out-of-plane (Y, torsion)`, for messages.
     pub name: &'static str,
-    /// Stiffness, 3 per node, node-major.
+    /// Stiffness, 3 per node, node-major: the deck's nodes first, then the columns'.
     pub stiffness: DMatrix<f64>,
     /// Lumped mass (or rotational inertia) of each degree of freedom.
     pub mass: Vec<f64>,
@@ -24,6 +24,12 @@ pub(super) struct Plane {
     pub translation: [Option<usize>; 3],
     /// Their names, for messages.
     pub labels: [&'static str; 3],
+    /// How many of the nodes are the deck's (the first ones).
+    pub deck_nodes: usize,
+    /// What the supports hold of the deck: for each support line its chainage and the
+    /// node's degrees of freedom (0–2) that a restraint or a positive stiffness ties to
+    /// the ground, for the rigid-body test ([`super::rigid`]).
+    pub holds: Vec<(f64, usize)>,
 }
 
 /// The assembled viaduct.
@@ -38,9 +44,14 @@ pub(super) struct Structure {
     pub moving_mass_kg: [f64; 3],
 }
 
+/// Where each of the six directions of a node (translations X, Y, Z, then rotations about
+/// X, Y, Z) lies: the plane (0 in-plane, 1 out-of-plane) and the degree of freedom in it.
+const DIRECTIONS: [(usize, usize); 6] = [(0, 0), (1, 0), (0, 1), (1, 1), (0, 2), (1, 2)];
+
 impl Plane {
     fn new(
         nodes: usize,
+        deck_nodes: usize,
         name: &'static str,
         translation: [Option<usize>; 3],
         labels: [&'static str; 3],
@@ -52,6 +63,8 @@ impl Plane {
             restrained: vec![false; 3 * nodes],
             translation,
             labels,
+            deck_nodes,
+            holds: Vec::new(),
         }
     }
 
@@ -88,17 +101,130 @@ impl Plane {
     }
 }
 
+/// Nodes a column adds beside the deck's: its fixed base, the nodes between its elements
+/// and, on a bearing, its own top.
+fn column_nodes(c: &Column) -> usize {
+    c.elements() + usize::from(c.bearing.is_some())
+}
+
+/// One column element between `lower` and `upper` (nodes), `l` long, along Z.
+fn column_element(planes: &mut [Plane; 2], lower: usize, upper: usize, c: &Column, l: f64) {
+    let (a, b) = (3 * lower, 3 * upper);
+    let [inp, out] = planes;
+    // Sway along X with θ_y (du_x/dz = θ_y), axial along Z; lateral sway with θ_x
+    // (du_y/dz = −θ_x), torsion about Z.
+    inp.bending([a, a + 2, b, b + 2], c.e_pa * c.i_y_m4, l, 1.0);
+    inp.bar(a + 1, b + 1, c.e_pa * c.a_m2 / l);
+    out.bending([a, a + 1, b, b + 1], c.e_pa * c.i_x_m4, l, -1.0);
+    out.bar(a + 2, b + 2, c.g_pa * c.j_m4 / l);
+}
+
+/// Adds `mass` to a node's three translations and `rotary` (about X, Y, Z) to its
+/// rotations.
+fn lump(planes: &mut [Plane; 2], node: usize, mass: [f64; 3], rotary: [f64; 3]) {
+    for (d, &(plane, local)) in DIRECTIONS.iter().enumerate() {
+        planes[plane].mass[3 * node + local] += if d < 3 { mass[d] } else { rotary[d - 3] };
+    }
+}
+
+/// A bearing's springs from the deck node `deck` to `base` (a column top), or to the
+/// ground; and what it holds of the deck.
+fn bearing(planes: &mut [Plane; 2], deck: usize, base: Option<usize>, b: &Bearing, x: f64) {
+    let springs = b
+        .stiffness_n_m
+        .axes()
+        .into_iter()
+        .chain(b.rotational_stiffness_n_m_rad.axes());
+    for (&(plane, local), k) in DIRECTIONS.iter().zip(springs) {
+        let Some(k) = k else { continue };
+        let p = &mut planes[plane];
+        match base {
+            Some(top) => p.bar(3 * deck + local, 3 * top + local, k),
+            None => p.add(3 * deck + local, 3 * deck + local, k),
+        }
+        if k > 0.0 {
+            p.holds.push((x, local));
+        }
+    }
+}
+
+/// A column under the deck node `deck`, its nodes from `first` on; returns its mass.
+fn column(planes: &mut [Plane; 2], deck: usize, first: usize, c: &Column, x: f64) -> f64 {
+    let elements = c.elements();
+    let l = c.height_m / elements as f64;
+    let base = first;
+    for plane in planes.iter_mut() {
+        for local in 0..3 {
+            plane.restrained[3 * base + local] = true;
+        }
+    }
+    let mut below = base;
+    let mut next = first + 1;
+    for k in 1..=elements {
+        let node = if k == elements && c.bearing.is_none() {
+            deck
+        } else {
+            next += 1;
+            next - 1
+        };
+        column_element(planes, below, node, c, l);
+        if elements == 1 {
+            // The consistent-mass terms of the top node: Rayleigh's share of the
+            // column's mass moving with it (13/35 in sway, 1/3 axially).
+            let m = c.mass_kg_m * c.height_m;
+            lump(
+                planes,
+                node,
+                [13.0 / 35.0 * m, 13.0 / 35.0 * m, m / 3.0],
+                [0.0; 3],
+            );
+        } else {
+            // Lumped: each element's mass halved between its ends (the base's half
+            // stands on the ground).
+            let m = c.mass_kg_m * l * if k == elements { 0.5 } else { 1.0 };
+            lump(planes, node, [m; 3], [0.0; 3]);
+        }
+        below = node;
+    }
+    let cap = c.lumped_mass_kg.unwrap_or(0.0);
+    lump(
+        planes,
+        below,
+        [cap; 3],
+        c.rotary_inertia_kg_m2.unwrap_or([0.0; 3]),
+    );
+    match &c.bearing {
+        Some(b) => bearing(planes, deck, Some(below), b, x),
+        None => {
+            for plane in planes.iter_mut() {
+                plane.holds.extend((0..3).map(|local| (x, local)));
+            }
+        }
+    }
+    c.mass_kg_m * c.height_m + cap
+}
+
 /// Assembles deck elements between consecutive nodes, lumped masses and supports.
 pub(super) fn assemble(spec: &ViaductSpec, chainage: &[f64], support_nodes: &[usize]) -> Structure {
     let n = chainage.len();
+    let extra: usize = spec
+        .supports
+        .iter()
+        .map(|s| match s {
+            Support::Column(c) => column_nodes(c),
+            _ => 0,
+        })
+        .sum();
     let mut planes = [
         Plane::new(
+            n + extra,
             n,
             "in-plane (X, Z)",
             [Some(0), Some(2), None],
             ["X", "Z", "rotation about Y"],
         ),
         Plane::new(
+            n + extra,
             n,
             "out-of-plane (Y, torsion)",
             [Some(1), None, None],
@@ -127,58 +253,46 @@ pub(super) fn assemble(spec: &ViaductSpec, chainage: &[f64], support_nodes: &[us
         }
         total_mass_kg += spec.mass_kg_m * l;
     }
+    let mut next_node = n;
     for (support, &node) in spec.supports.iter().zip(support_nodes) {
         let at = 3 * node;
-        let [inp, out] = &mut planes;
-        let hold = |plane: &mut Plane, local: &[usize]| {
+        let x = chainage[node];
+        // An ideal restraint: held, and what it holds.
+        let hold = |planes: &mut [Plane; 2], plane: usize, local: &[usize]| {
             for &d in local {
-                plane.restrained[at + d] = true;
+                planes[plane].restrained[at + d] = true;
+                planes[plane].holds.push((x, d));
             }
         };
         match support {
-            Support::Pinned => {
-                hold(inp, &[0, 1]);
-                hold(out, &[0, 1]);
+            Support::Pinned { .. } => {
+                hold(&mut planes, 0, &[0, 1]);
+                hold(&mut planes, 1, &[0, 1]);
             }
-            Support::Roller => {
-                hold(inp, &[1]);
-                hold(out, &[0, 1]);
+            Support::Roller { .. } => {
+                hold(&mut planes, 0, &[1]);
+                hold(&mut planes, 1, &[0, 1]);
             }
-            Support::Fixed => {
-                hold(inp, &[0, 1, 2]);
-                hold(out, &[0, 1, 2]);
+            Support::Fixed { bearing: None } => {
+                hold(&mut planes, 0, &[0, 1, 2]);
+                hold(&mut planes, 1, &[0, 1, 2]);
             }
+            Support::Fixed { bearing: Some(b) } => bearing(&mut planes, node, None, b, x),
             Support::Springs {
                 k_n_m,
                 k_rot_n_m_rad,
             } => {
-                inp.add(at, at, k_n_m[0]);
-                inp.add(at + 1, at + 1, k_n_m[2]);
-                inp.add(at + 2, at + 2, k_rot_n_m_rad[1]);
-                out.add(at, at, k_n_m[1]);
-                out.add(at + 1, at + 1, k_rot_n_m_rad[0]);
-                out.add(at + 2, at + 2, k_rot_n_m_rad[2]);
+                let springs = k_n_m.iter().chain(k_rot_n_m_rad);
+                for (&(plane, local), &k) in DIRECTIONS.iter().zip(springs) {
+                    planes[plane].add(at + local, at + local, k);
+                    if k > 0.0 {
+                        planes[plane].holds.push((x, local));
+                    }
+                }
             }
             Support::Column(c) => {
-                let h = c.height_m;
-                // The top block of a fixed-base column element: sway along X with θ_y
-                // (du_x/dz = θ_y), lateral sway with θ_x (du_y/dz = −θ_x).
-                let (eiy, eix) = (c.e_pa * c.i_y_m4, c.e_pa * c.i_x_m4);
-                inp.add(at, at, 12.0 * eiy / h.powi(3));
-                inp.add(at, at + 2, -6.0 * eiy / h.powi(2));
-                inp.add(at + 2, at + 2, 4.0 * eiy / h);
-                inp.add(at + 1, at + 1, c.e_pa * c.a_m2 / h);
-                out.add(at, at, 12.0 * eix / h.powi(3));
-                out.add(at, at + 1, 6.0 * eix / h.powi(2));
-                out.add(at + 1, at + 1, 4.0 * eix / h);
-                out.add(at + 2, at + 2, c.g_pa * c.j_m4 / h);
-                // The consistent-mass terms of the top node: Rayleigh's share of the
-                // column's mass moving with the deck (13/35 in sway, 1/3 axially).
-                let column_mass = c.mass_kg_m * h;
-                inp.mass[at] += 13.0 / 35.0 * column_mass;
-                inp.mass[at + 1] += column_mass / 3.0;
-                out.mass[at] += 13.0 / 35.0 * column_mass;
-                total_mass_kg += column_mass;
+                total_mass_kg += column(&mut planes, node, next_node, c, x);
+                next_node += column_nodes(c);
             }
         }
     }

@@ -16,9 +16,11 @@ pub(super) struct PlaneMode {
     pub shape: [Vec<f64>; 3],
 }
 
-/// Below this fraction of the largest eigenvalue, an eigenvalue is a rigid-body motion
-/// (round-off of a singular stiffness), not a vibration.
-const RIGID_BODY: f64 = 1e-10;
+/// At or below this fraction of the largest eigenvalue, an eigenvalue is round-off
+/// (about n·ε of the largest) and its mode cannot be computed in double precision. The
+/// supports hold the deck ([`super::rigid`] has said so), so only a support far softer
+/// than the deck elements beside it gets here.
+const UNRESOLVED: f64 = 1e-14;
 
 /// A unit eigenvector with less than this share of its square on translations moves no
 /// deck node.
@@ -70,33 +72,36 @@ pub(super) fn solve(plane: &Plane) -> Result<(Vec<PlaneMode>, usize), ViaductErr
     if !largest.is_finite() {
         return Err(overflow(plane));
     }
-    let nodes = plane.mass.len() / 3;
+    let deck = plane.deck_nodes;
     let mut modes = Vec::with_capacity(massed.len());
     for (i, &lambda) in eigen.eigenvalues.iter().enumerate() {
         let v = eigen.eigenvectors.column(i);
-        if lambda.is_nan() || lambda <= RIGID_BODY * largest {
+        if lambda.is_nan() || lambda <= UNRESOLVED * largest {
             let dominant = (0..massed.len())
                 .max_by(|&a, &b| v[a].abs().total_cmp(&v[b].abs()))
                 .map_or(0, |r| massed[r]);
-            return Err(rigid(plane, plane.labels[dominant % 3]));
+            return Err(unresolved(plane, plane.labels[dominant % 3]));
         }
-        // Pure torsion or rotation modes move no deck node: a vehicle on the deck axis
-        // cannot feel them, and the modal model carries translations only.
+        // Modes that move no deck node (pure torsion of a deck held at its supports, a
+        // pier swaying under a bearing free in that direction): a vehicle on the deck
+        // axis cannot feel them, and the modal model carries deck translations only.
         let translating: f64 = massed
             .iter()
             .enumerate()
-            .filter(|(_, &g)| plane.translation[g % 3].is_some())
+            .filter(|(_, &g)| g / 3 < deck && plane.translation[g % 3].is_some())
             .map(|(r, _)| v[r] * v[r])
             .sum();
         if translating < NO_TRANSLATION {
             continue;
         }
-        let mut shape: [Vec<f64>; 3] = std::array::from_fn(|_| vec![0.0; nodes]);
+        let mut shape: [Vec<f64>; 3] = std::array::from_fn(|_| vec![0.0; deck]);
         let mut participation = [0.0; 3];
         for (r, &g) in massed.iter().enumerate() {
             if let Some(d) = plane.translation[g % 3] {
                 let phi = v[r] * scale[r];
-                shape[d][g / 3] = phi;
+                if g / 3 < deck {
+                    shape[d][g / 3] = phi;
+                }
                 participation[d] += plane.mass[g] * phi;
             }
         }
@@ -122,12 +127,27 @@ pub(super) fn solve(plane: &Plane) -> Result<(Vec<PlaneMode>, usize), ViaductErr
     Ok((modes, massed.len()))
 }
 
-fn rigid(plane: &Plane, motion: &str) -> ViaductError {
+/// The supports leave `motion` free.
+pub(super) fn rigid(plane: &Plane, motion: &str) -> ViaductError {
     invalid(
         "supports",
         format!(
             "the supports leave the deck free to move as a rigid body ({motion}, {} problem): \
              hold it at one support at least (pinned, fixed, a column, or a spring in that direction)",
+            plane.name
+        ),
+    )
+}
+
+/// The supports hold the deck in `motion`, but so softly beside the deck's elements
+/// that the mode is below double precision.
+fn unresolved(plane: &Plane, motion: &str) -> ViaductError {
+    invalid(
+        "supports",
+        format!(
+            "the supports hold the deck in {motion} ({} problem) too softly beside its \
+             elements' stiffness for the mode to be computed in double precision: give a \
+             stiffer spring or bearing in that direction, or a larger node_spacing_m",
             plane.name
         ),
     )

@@ -15,6 +15,7 @@
 
 mod assembly;
 mod eigen;
+mod rigid;
 
 use serde::{Deserialize, Serialize};
 
@@ -59,8 +60,9 @@ pub struct Section {
     pub j_m4: f64,
 }
 
-/// A pier column under a support: fixed at its base, monolithic with the deck at its
-/// top, one beam element (exact static stiffness of a prismatic column).
+/// A pier column under a support: fixed at its base, its top monolithic with the deck or
+/// carrying it on a bearing; beam elements along its height with their masses lumped at
+/// the nodes, and optionally a pier cap's mass at the top.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Column {
@@ -80,18 +82,119 @@ pub struct Column {
     pub j_m4: f64,
     /// Mass per length [kg/m].
     pub mass_kg_m: f64,
+    /// Beam elements along the height (default 4: the column's first sway modes within
+    /// 1 %; 1 gives one element with Rayleigh's share of the column's mass at its top,
+    /// exact statically but without the pier's own modes).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub elements: Option<usize>,
+    /// The bearing between the column's top and the deck; none: the top is monolithic
+    /// with the deck.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bearing: Option<Bearing>,
+    /// A mass lumped at the column's top, a pier cap [kg].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lumped_mass_kg: Option<f64>,
+    /// The lumped mass's rotary inertia about X, Y, Z [kg·m²] (default none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rotary_inertia_kg_m2: Option<[f64; 3]>,
+}
+
+/// The elements of a column when the spec gives none: enough for the first sway modes of
+/// a cantilever to within 1 % with lumped masses (docs/model.md, "Built-in viaduct").
+pub const DEFAULT_COLUMN_ELEMENTS: usize = 4;
+
+impl Column {
+    /// Its elements along the height.
+    pub fn elements(&self) -> usize {
+        self.elements.unwrap_or(DEFAULT_COLUMN_ELEMENTS)
+    }
+}
+
+/// A stiffness in each direction of X (along the deck), Y (lateral), Z (up); a direction
+/// left out or `null` is free (the bearing slides or turns freely in it).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct AxisStiffness {
+    /// In or about X.
+    #[serde(default)]
+    pub x: Option<f64>,
+    /// In or about Y.
+    #[serde(default)]
+    pub y: Option<f64>,
+    /// In or about Z.
+    #[serde(default)]
+    pub z: Option<f64>,
+}
+
+impl AxisStiffness {
+    /// X, Y, Z.
+    pub fn axes(&self) -> [Option<f64>; 3] {
+        [self.x, self.y, self.z]
+    }
+}
+
+/// The bearings of a support line as one spring in each direction between the deck and
+/// what carries it (a column's top, or the ground under a `fixed` support).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(example = json!({"stiffness_n_m": {"y": 5.0e8, "z": 1.0e10},
+    "rotational_stiffness_n_m_rad": {"x": 1.0e10}}))]
+pub struct Bearing {
+    /// Translational stiffness [N/m]; e.g. a sliding bearing gives none in X.
+    #[serde(default)]
+    pub stiffness_n_m: AxisStiffness,
+    /// Rotational stiffness [N·m/rad]; the pair of bearings across the deck resists
+    /// torsion (X), a bearing seldom bending (Y, Z).
+    #[serde(default)]
+    pub rotational_stiffness_n_m_rad: AxisStiffness,
+}
+
+/// How the viaduct's modes are damped.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum Damping {
+    /// One damping ratio for every mode (a fraction of critical).
+    Ratio(f64),
+    /// Rayleigh damping C = a0·M + a1·K: mode i gets ζ = a0/(2ω) + a1·ω/2, above 1 for
+    /// the stiffest modes of a typical choice (integrated exactly all the same).
+    Rayleigh(RayleighDamping),
+}
+
+/// The coefficients of Rayleigh damping.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RayleighDamping {
+    /// Mass-proportional coefficient [1/s].
+    pub a0: f64,
+    /// Stiffness-proportional coefficient [s].
+    pub a1: f64,
 }
 
 /// What holds the deck at a support line (span end).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
-#[serde(tag = "type", rename_all = "snake_case")]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum Support {
-    /// Bearings holding the three translations and torsion; free to rotate in bending.
-    Pinned,
-    /// As pinned, but sliding along the deck (X free): an expansion bearing.
-    Roller,
-    /// All six degrees of freedom held.
-    Fixed,
+    /// Ideal bearings holding the three translations and torsion; free to rotate in
+    /// bending.
+    Pinned {
+        /// Not allowed: a pinned support is itself an ideal bearing (give `fixed` with a
+        /// bearing for bearings of finite stiffness on a rigid base).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        bearing: Option<Bearing>,
+    },
+    /// As pinned, but sliding along the deck (X free): an ideal expansion bearing.
+    Roller {
+        /// Not allowed, as for `pinned`.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        bearing: Option<Bearing>,
+    },
+    /// A rigid base: with no bearing all six degrees of freedom held; with one, the
+    /// bearing's stiffness in each direction it gives, and free in the others.
+    Fixed {
+        /// Bearings between the deck and the rigid base (an abutment, a rigid pier).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        bearing: Option<Bearing>,
+    },
     /// Springs to the ground; an omitted stiffness is zero.
     Springs {
         /// Translational stiffness in X, Y, Z [N/m].
@@ -101,16 +204,24 @@ pub enum Support {
         #[serde(default)]
         k_rot_n_m_rad: [f64; 3],
     },
-    /// A pier column (fixed base, monolithic top).
+    /// A pier column (fixed base; monolithic top, or on a bearing).
     Column(Column),
+}
+
+impl Support {
+    /// Ideal bearings holding the translations and torsion.
+    pub const PINNED: Support = Support::Pinned { bearing: None };
+    /// An ideal expansion bearing.
+    pub const ROLLER: Support = Support::Roller { bearing: None };
+    /// All six degrees of freedom held.
+    pub const FIXED: Support = Support::Fixed { bearing: None };
 }
 
 fn default_spacing() -> f64 {
     10.0
 }
-fn default_damping() -> f64 {
-    0.05
-}
+/// The damping ratio of every mode when the spec gives none: concrete.
+pub const DEFAULT_DAMPING_RATIO: f64 = 0.05;
 fn default_cutoff() -> f64 {
     50.0
 }
@@ -139,9 +250,13 @@ pub struct ViaductSpec {
     /// at least 4.
     #[serde(default = "default_spacing")]
     pub node_spacing_m: f64,
-    /// Damping ratio of every mode (default 0.05).
-    #[serde(default = "default_damping")]
-    pub damping_ratio: f64,
+    /// Damping ratio of every mode (default 0.05); or give `damping`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub damping_ratio: Option<f64>,
+    /// The modes' damping: `{"ratio": 0.05}` or `{"rayleigh": {"a0", "a1"}}` (default:
+    /// `damping_ratio`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub damping: Option<Damping>,
     /// Keep the modes up to this frequency [Hz] (default 50: what a record sampled at
     /// 0.01 s can excite).
     #[serde(default = "default_cutoff")]
@@ -165,6 +280,8 @@ pub struct ViaductReport {
     pub modes: usize,
     /// Natural frequencies of the first modes kept [Hz] (at most 12).
     pub first_frequencies_hz: Vec<f64>,
+    /// Their damping ratios.
+    pub first_damping_ratios: Vec<f64>,
     /// Mass of deck and columns [kg].
     pub total_mass_kg: f64,
     /// Mass free to move relative to the ground in X, Y, Z [kg].
@@ -234,11 +351,42 @@ fn bounded(field: &str, value: f64, range: crate::bounds::Range) -> Result<(), V
     }
 }
 
+/// Each stiffness of a bearing within its range.
+fn check_bearing(field: &str, bearing: &Bearing) -> Result<(), ViaductError> {
+    use crate::bounds as b;
+    for (what, axes, range) in [
+        ("stiffness_n_m", &bearing.stiffness_n_m, b::SPRING_N_M),
+        (
+            "rotational_stiffness_n_m_rad",
+            &bearing.rotational_stiffness_n_m_rad,
+            b::ROTATIONAL_SPRING_N_M_RAD,
+        ),
+    ] {
+        for (axis, k) in ["x", "y", "z"].iter().zip(axes.axes()) {
+            if let Some(k) = k {
+                bounded(&format!("{field}.{what}.{axis}"), k, range)?;
+            }
+        }
+    }
+    Ok(())
+}
+
 /// The most deck nodes a viaduct may have: two dense 2N × 2N eigenproblems take 0.4 s
 /// at 300 nodes and 4.6 s at 600 (BENCHMARKS.md), growing as N³.
 pub const MAX_NODES: usize = 600;
 
 impl ViaductSpec {
+    /// The damping ratio of a mode of circular frequency `omega_rad_s`.
+    pub fn mode_damping_ratio(&self, omega_rad_s: f64) -> f64 {
+        match (self.damping, self.damping_ratio) {
+            (Some(Damping::Ratio(r)), _) | (None, Some(r)) => r,
+            (Some(Damping::Rayleigh(r)), _) => {
+                r.a0 / (2.0 * omega_rad_s) + r.a1 * omega_rad_s / 2.0
+            }
+            (None, None) => DEFAULT_DAMPING_RATIO,
+        }
+    }
+
     /// Checks every number and the count of supports.
     ///
     /// # Errors
@@ -265,7 +413,6 @@ impl ViaductSpec {
             ("section.j_m4", s.j_m4, b::INERTIA_M4),
             ("mass_kg_m", self.mass_kg_m, b::DECK_MASS_KG_M),
             ("node_spacing_m", self.node_spacing_m, b::NODE_SPACING_M),
-            ("damping_ratio", self.damping_ratio, b::DAMPING_RATIO),
             (
                 "max_frequency_hz",
                 self.max_frequency_hz,
@@ -273,6 +420,28 @@ impl ViaductSpec {
             ),
         ] {
             bounded(field, value, range)?;
+        }
+        match (self.damping_ratio, self.damping) {
+            (Some(_), Some(_)) => {
+                return Err(invalid(
+                    "damping",
+                    "both damping and damping_ratio given: give one (damping_ratio is \
+                     {\"ratio\": ...})",
+                ))
+            }
+            (Some(r), None) | (None, Some(Damping::Ratio(r))) => {
+                let field = if self.damping.is_some() {
+                    "damping.ratio"
+                } else {
+                    "damping_ratio"
+                };
+                bounded(field, r, b::DAMPING_RATIO)?;
+            }
+            (None, Some(Damping::Rayleigh(r))) => {
+                bounded("damping.rayleigh.a0", r.a0, b::RAYLEIGH_A0_1_S)?;
+                bounded("damping.rayleigh.a1", r.a1, b::RAYLEIGH_A1_S)?;
+            }
+            (None, None) => {}
         }
         if let Some(i) = self.torsional_inertia_kg_m {
             bounded("torsional_inertia_kg_m", i, b::TORSIONAL_INERTIA_KG_M)?;
@@ -322,8 +491,45 @@ impl ViaductSpec {
                     ] {
                         bounded(&at(field), value, range)?;
                     }
+                    if let Some(n) = c.elements {
+                        bounded(&at("elements"), n as f64, b::COLUMN_ELEMENTS)?;
+                    }
+                    if let Some(m) = c.lumped_mass_kg {
+                        bounded(&at("lumped_mass_kg"), m, b::LUMPED_MASS_KG)?;
+                    }
+                    for (d, j) in c.rotary_inertia_kg_m2.iter().flatten().enumerate() {
+                        bounded(
+                            &format!("{}[{d}]", at("rotary_inertia_kg_m2")),
+                            *j,
+                            b::ROTARY_INERTIA_KG_M2,
+                        )?;
+                    }
+                    if let Some(bearing) = &c.bearing {
+                        check_bearing(&at("bearing"), bearing)?;
+                    }
                 }
-                Support::Pinned | Support::Roller | Support::Fixed => {}
+                Support::Fixed { bearing } => {
+                    if let Some(bearing) = bearing {
+                        check_bearing(&at("bearing"), bearing)?;
+                    }
+                }
+                Support::Pinned { bearing } | Support::Roller { bearing } => {
+                    if bearing.is_some() {
+                        let kind = if matches!(support, Support::Pinned { .. }) {
+                            "pinned"
+                        } else {
+                            "roller"
+                        };
+                        return Err(invalid(
+                            at("bearing"),
+                            format!(
+                                "a {kind} support is itself an ideal bearing: for bearings of \
+                                 finite stiffness give type \"fixed\" (a rigid base) or \
+                                 \"column\" with this bearing"
+                            ),
+                        ));
+                    }
+                }
             }
         }
         let nodes = node_count(self);
@@ -355,9 +561,13 @@ pub fn build(spec: &ViaductSpec) -> Result<Viaduct, ViaductError> {
     spec.validate()?;
     let (chainage, support_nodes) = mesh(spec);
     let structure = assembly::assemble(spec, &chainage, &support_nodes);
+    let length_m = chainage.last().copied().unwrap_or(0.0);
     let mut modes: Vec<eigen::PlaneMode> = Vec::new();
     let mut dynamic_dofs = 0;
     for plane in &structure.planes {
+        if let Some(motion) = rigid::free_motion(plane, length_m) {
+            return Err(eigen::rigid(plane, motion));
+        }
         let (plane_modes, size) = eigen::solve(plane)?;
         modes.extend(plane_modes);
         dynamic_dofs += size;
@@ -372,6 +582,27 @@ pub fn build(spec: &ViaductSpec) -> Result<Viaduct, ViaductError> {
             format!(
                 "no mode at or below {} Hz: raise the cut-off",
                 spec.max_frequency_hz
+            ),
+        ));
+    }
+    let damping: Vec<f64> = modes
+        .iter()
+        .map(|m| spec.mode_damping_ratio(m.omega_rad_s))
+        .collect();
+    if let Some((i, zeta)) = damping
+        .iter()
+        .enumerate()
+        .find(|(_, z)| !crate::bounds::MODE_DAMPING_RATIO.contains(**z))
+    {
+        return Err(invalid(
+            "damping.rayleigh",
+            format!(
+                "mode {} ({:.4} Hz) would have a damping ratio of {}: give at most {} \
+                 (a smaller a1, or a lower max_frequency_hz)",
+                i + 1,
+                modes[i].omega_rad_s / std::f64::consts::TAU,
+                crate::bounds::Number(*zeta),
+                crate::bounds::MODE_DAMPING_RATIO.max,
             ),
         ));
     }
@@ -400,6 +631,7 @@ pub fn build(spec: &ViaductSpec) -> Result<Viaduct, ViaductError> {
             .take(12)
             .map(|m| m.omega_rad_s / std::f64::consts::TAU)
             .collect(),
+        first_damping_ratios: damping.iter().take(12).copied().collect(),
         total_mass_kg: structure.total_mass_kg,
         moving_mass_kg: moving,
         effective_mass_share: share,
@@ -408,9 +640,10 @@ pub fn build(spec: &ViaductSpec) -> Result<Viaduct, ViaductError> {
         nodes,
         modes: modes
             .into_iter()
-            .map(|m| Mode {
+            .zip(damping)
+            .map(|(m, damping_ratio)| Mode {
                 period_s: std::f64::consts::TAU / m.omega_rad_s,
-                damping_ratio: spec.damping_ratio,
+                damping_ratio,
                 participation: m.participation,
                 shape: m.shape,
                 modal_mass_kg: None,
@@ -419,8 +652,29 @@ pub fn build(spec: &ViaductSpec) -> Result<Viaduct, ViaductError> {
         total_mass_kg: Some(structure.total_mass_kg),
         moving_mass_kg: Some(moving),
     };
+    // The longest period a modal model may have (a response job checks it): beyond, the
+    // deck is a mechanism in all but name. (The shortest is the cut-off's business.)
+    let longest = model.modes[0].period_s;
+    if longest > crate::bounds::PERIOD_S.max {
+        return Err(invalid(
+            "modes",
+            format!(
+                "the first mode's period is {} s, beyond the {} s a modal model may have: the \
+                 deck is held so softly, or its spans are so long and its sections so slender, \
+                 that it hardly vibrates; check the section's moments of inertia, the spans \
+                 and the supports",
+                crate::bounds::Number(longest),
+                crate::bounds::PERIOD_S.max
+            ),
+        ));
+    }
     Ok(Viaduct { model, report })
 }
 
+#[cfg(test)]
+mod bearing_tests;
+#[cfg(test)]
+#[rustfmt::skip]
+mod opensees_reference;
 #[cfg(test)]
 mod tests;

@@ -23,7 +23,8 @@ fn spec(spans_m: Vec<f64>, supports: Vec<Support>, spacing: f64) -> ViaductSpec 
         torsional_inertia_kg_m: None,
         supports,
         node_spacing_m: spacing,
-        damping_ratio: 0.05,
+        damping_ratio: None,
+        damping: None,
         max_frequency_hz: 1.0e6,
         max_modes: None,
     }
@@ -67,7 +68,7 @@ fn simply_supported_span_bends_at_the_closed_form_frequencies() {
     let l = 60.0;
     let v = build(&spec(
         vec![l],
-        vec![Support::Pinned, Support::Roller],
+        vec![Support::PINNED, Support::ROLLER],
         l / 24.0,
     ))
     .unwrap();
@@ -102,7 +103,7 @@ fn two_span_continuous_beam_bends_at_the_closed_form_frequencies() {
     let l = 50.0;
     let v = build(&spec(
         vec![l, l],
-        vec![Support::Roller, Support::Pinned, Support::Roller],
+        vec![Support::ROLLER, Support::PINNED, Support::ROLLER],
         l / 24.0,
     ))
     .unwrap();
@@ -125,7 +126,7 @@ fn two_span_continuous_beam_bends_at_the_closed_form_frequencies() {
 
 #[test]
 fn all_modes_hold_all_the_moving_mass_and_a_cut_off_holds_less() {
-    let supports = vec![Support::Fixed, Support::Pinned, Support::Roller];
+    let supports = vec![Support::FIXED, Support::PINNED, Support::ROLLER];
     let v = build(&spec(vec![30.0, 40.0], supports.clone(), 5.0)).unwrap();
     for d in 0..3 {
         assert!(
@@ -168,6 +169,10 @@ fn a_portal_on_two_columns_sways_as_fixed_guided_along_and_cantilevered_across()
         i_y_m4: 1.5,
         j_m4: 2.5,
         mass_kg_m: 0.0,
+        elements: None,
+        bearing: None,
+        lumped_mass_kg: None,
+        rotary_inertia_kg_m2: None,
     };
     let mut s = spec(
         vec![l],
@@ -206,21 +211,21 @@ fn a_portal_on_two_columns_sways_as_fixed_guided_along_and_cantilevered_across()
 
 #[test]
 fn supports_that_let_the_deck_slide_are_named() {
-    let e = build(&spec(vec![30.0, 30.0], vec![Support::Roller; 3], 5.0)).unwrap_err();
+    let e = build(&spec(vec![30.0, 30.0], vec![Support::ROLLER; 3], 5.0)).unwrap_err();
     let text = e.to_string();
     assert!(
         text.starts_with("supports:") && text.contains("rigid body (X"),
         "{text}"
     );
-    let e = build(&spec(vec![30.0], vec![Support::Pinned; 3], 5.0)).unwrap_err();
+    let e = build(&spec(vec![30.0], vec![Support::PINNED; 3], 5.0)).unwrap_err();
     assert!(e.to_string().contains("3 supports for 1 spans"), "{e}");
-    let mut bad = spec(vec![30.0, -2.0], vec![Support::Pinned; 3], 5.0);
+    let mut bad = spec(vec![30.0, -2.0], vec![Support::PINNED; 3], 5.0);
     assert!(build(&bad)
         .unwrap_err()
         .to_string()
         .starts_with("spans_m[1]:"));
     bad.spans_m[1] = 30.0;
-    bad.damping_ratio = 5.0;
+    bad.damping_ratio = Some(5.0);
     assert!(build(&bad)
         .unwrap_err()
         .to_string()
@@ -248,7 +253,7 @@ fn the_spec_reads_from_json_with_tagged_supports() {
 
 #[test]
 fn values_in_wrong_units_are_named_not_taken_for_a_free_deck() {
-    let base = || spec(vec![30.0, 30.0], vec![Support::Pinned; 3], 10.0);
+    let base = || spec(vec![30.0, 30.0], vec![Support::PINNED; 3], 10.0);
     let overflow = |s: ViaductSpec| build(&s).err().map(|e| e.to_string()).unwrap_or_default();
     // Each is refused by its range (src/bounds.rs) before it can overflow the model.
     let mut s = base();
@@ -306,9 +311,9 @@ fn random_extreme_specs_end_in_an_answer() {
             let support = |rng: &mut crate::input::fuzz::XorShift,
                            pick: &mut dyn FnMut(&mut crate::input::fuzz::XorShift, f64) -> f64| {
                 match rng.below(5) {
-                    0 => Support::Pinned,
-                    1 => Support::Roller,
-                    2 => Support::Fixed,
+                    0 => Support::PINNED,
+                    1 => Support::ROLLER,
+                    2 => Support::FIXED,
                     3 => Support::Springs {
                         k_n_m: [pick(rng, 1e9), pick(rng, 1e9), pick(rng, 1e9)],
                         k_rot_n_m_rad: [pick(rng, 0.0), pick(rng, 0.0), pick(rng, 0.0)],
@@ -322,6 +327,10 @@ fn random_extreme_specs_end_in_an_answer() {
                         i_y_m4: pick(rng, 6.75),
                         j_m4: pick(rng, 11.4),
                         mass_kg_m: pick(rng, 22_500.0),
+                        elements: None,
+                        bearing: None,
+                        lumped_mass_kg: None,
+                        rotary_inertia_kg_m2: None,
                     }),
                 }
             };
@@ -346,7 +355,8 @@ fn random_extreme_specs_end_in_an_answer() {
                 },
                 supports,
                 node_spacing_m: pick(&mut rng, 10.0),
-                damping_ratio: pick(&mut rng, 0.05),
+                damping_ratio: Some(pick(&mut rng, 0.05)),
+                damping: None,
                 max_frequency_hz: pick(&mut rng, 50.0),
                 max_modes: None,
             };
