@@ -103,11 +103,77 @@ fn static_loads_follow_the_axle_positions() {
     .unwrap();
     let v = VehicleParams::preset(Preset::Car);
     let m = v.total_mass_kg();
-    let front = 0.5 * m * GRAVITY_M_S2 * v.cg_to_rear_axle_m / v.wheelbase_m();
-    let fl = out.history.channel(Channel::NormalLoadFl).unwrap();
-    let rr = out.history.channel(Channel::NormalLoadRr).unwrap();
-    assert!((fl[fl.len() - 1] - front).abs() < 1e-9 * front);
-    assert!((rr[rr.len() - 1] - (0.5 * m * GRAVITY_M_S2 - front)).abs() < 1e-9 * front);
+    // Each tyre bears its quarter car (Eqs. 4-5): the body's share by lever arm and one
+    // tyre mass. (Splitting the whole mass by lever arm instead put the car's front 1.6 %
+    // high and its rear 2.6 % low, issue 17.)
+    let front = (0.5 * v.body_mass_kg * v.cg_to_rear_axle_m / v.wheelbase_m() + v.tyre_mass_kg)
+        * GRAVITY_M_S2;
+    let rear = (0.5 * v.body_mass_kg * v.cg_to_front_axle_m / v.wheelbase_m() + v.tyre_mass_kg)
+        * GRAVITY_M_S2;
+    let last = |c: Channel| *out.history.channel(c).unwrap().last().unwrap();
+    assert!((last(Channel::NormalLoadFl) - front).abs() < 1e-9 * front);
+    assert!((last(Channel::NormalLoadFr) - front).abs() < 1e-9 * front);
+    assert!((last(Channel::NormalLoadRl) - rear).abs() < 1e-9 * rear);
+    assert!((last(Channel::NormalLoadRr) - rear).abs() < 1e-9 * rear);
+    let total: f64 = [
+        Channel::NormalLoadFl,
+        Channel::NormalLoadFr,
+        Channel::NormalLoadRl,
+        Channel::NormalLoadRr,
+    ]
+    .into_iter()
+    .map(last)
+    .sum();
+    assert!((total - m * GRAVITY_M_S2).abs() < 1e-9 * total);
+}
+
+/// The body's vertical acceleration is that of its centre of gravity: the body's mass
+/// times it is the rate of the four corner bodies' vertical momentum (each its share
+/// of the body by lever arm, Eqs. 4-5), where the plain mean of the corners is off by
+/// the difference of the axles' responses (issue 17 measured 6–7 % of the peak for the car).
+#[test]
+fn the_vertical_body_acceleration_is_the_centre_of_gravitys() {
+    let field = road(6.0, |t| {
+        let s = |f: f64| (std::f64::consts::TAU * f * t).sin();
+        [0.0, 0.0, ramp(t, 1.0) * (1.5 * s(1.3) + 1.0 * s(2.9))]
+    });
+    let out = simulate(
+        &field,
+        &car_at(15.0),
+        &SolverOptions::default(),
+        Some(&HistoryRequest::all(1)),
+    )
+    .unwrap();
+    let v = VehicleParams::preset(Preset::Car);
+    let (lf, lr, l) = (v.cg_to_front_axle_m, v.cg_to_rear_axle_m, v.wheelbase_m());
+    let h = |c: Channel| out.history.channel(c).unwrap();
+    let cg = h(Channel::BodyAccelVert);
+    let corners = [
+        h(Channel::BodyAccelVertFl),
+        h(Channel::BodyAccelVertFr),
+        h(Channel::BodyAccelVertRl),
+        h(Channel::BodyAccelVertRr),
+    ];
+    let share = [
+        lr / (2.0 * l),
+        lr / (2.0 * l),
+        lf / (2.0 * l),
+        lf / (2.0 * l),
+    ];
+    let peak = cg.iter().fold(0.0_f64, |p, a| p.max(a.abs()));
+    assert!(peak > 0.5, "the body is shaken: peak {peak} m/s²");
+    let mut mean_off = 0.0_f64;
+    for k in 0..cg.len() {
+        let momentum_rate: f64 = (0..4).map(|i| share[i] * corners[i][k]).sum();
+        assert!((cg[k] - momentum_rate).abs() < 1e-12 * peak, "sample {k}");
+        let mean: f64 = corners.iter().map(|c| c[k]).sum::<f64>() / 4.0;
+        mean_off = mean_off.max((mean - cg[k]).abs());
+    }
+    // The mean of the corners is another quantity for a car whose CG is not midway.
+    assert!(
+        mean_off > 0.01 * peak,
+        "mean of the corners off by {mean_off}"
+    );
 }
 
 /// Harmonic lateral shaking of amplitude `a` at 1 Hz after a smooth ramp.

@@ -348,6 +348,7 @@ fn channel_words(name: &str) -> String {
         return (*words).to_owned();
     }
     for (prefix, words) in [
+        ("body_accel_vert_", "body acceleration, vertical"),
         ("normal_load_", "normal load"),
         ("slip_angle_", "slip angle"),
         ("slip_ratio_", "slip ratio"),

@@ -92,6 +92,7 @@ pub(super) struct Diagnostics {
     pub(super) felt_accel: [f64; 3],
     pub(super) transferred_veh: [f64; 2],
     pub(super) body_accel_vert: f64,
+    pub(super) body_accel_corner: [f64; 4],
     pub(super) roll_rad: f64,
     pub(super) pitch_rad: f64,
     pub(super) steer_rad: f64,
@@ -210,8 +211,19 @@ impl<'a> Simulation<'a> {
             [-lr, half_track],
             [-lr, -half_track],
         ];
-        let front_static = 0.5 * m * GRAVITY_M_S2 * lr / wheelbase;
-        let rear_static = 0.5 * m * GRAVITY_M_S2 * lf / wheelbase;
+        let quarter = |share: f64| QuarterCarParams {
+            tyre_mass_kg: v.tyre_mass_kg,
+            body_mass_kg: v.body_mass_kg * share,
+            tyre_stiffness_n_per_m: v.tyre_stiffness_n_per_m,
+            suspension_stiffness_n_per_m: v.suspension_stiffness_n_per_m,
+            tyre_damping_n_s_per_m: v.tyre_damping_n_s_per_m,
+            suspension_damping_n_s_per_m: v.suspension_damping_n_s_per_m,
+        };
+        // Each corner carries its static share of the body, l_r / 2L at the front, on its
+        // own tyre: the quarter cars of Eqs. (4)-(5), whose weights the tyres bear.
+        let corners = [quarter(0.5 * lr / wheelbase), quarter(0.5 * lf / wheelbase)];
+        let [front_static, rear_static] =
+            corners.map(|q| (q.body_mass_kg + q.tyre_mass_kg) * GRAVITY_M_S2);
         let static_load_n = [front_static, front_static, rear_static, rear_static];
 
         let speed = scenario.speed_m_s;
@@ -230,19 +242,7 @@ impl<'a> Simulation<'a> {
             }
         }
 
-        let quarter = |share: f64| QuarterCarParams {
-            tyre_mass_kg: v.tyre_mass_kg,
-            body_mass_kg: v.body_mass_kg * share,
-            tyre_stiffness_n_per_m: v.tyre_stiffness_n_per_m,
-            suspension_stiffness_n_per_m: v.suspension_stiffness_n_per_m,
-            tyre_damping_n_s_per_m: v.tyre_damping_n_s_per_m,
-            suspension_damping_n_s_per_m: v.suspension_damping_n_s_per_m,
-        };
-        // Each corner carries its static share of the body: l_r / 2L at the front.
-        let quarter_cars = [
-            QuarterCar::new(quarter(0.5 * lr / wheelbase), dt),
-            QuarterCar::new(quarter(0.5 * lf / wheelbase), dt),
-        ];
+        let quarter_cars = corners.map(|q| QuarterCar::new(q, dt));
         let transfer = GroundBodyTransfer::new(
             m,
             4.0 * v.tyre_stiffness_n_per_m,
@@ -510,14 +510,19 @@ impl<'a> Simulation<'a> {
 
         // 3. Vertical: quarter cars (Eqs. 4-5), one per wheel, each under its axle.
         let mut dynamic_load = [0.0; 4];
-        let mut body_vert = 0.0;
+        let mut body_corner = [0.0; 4];
         for i in 0..4 {
             let axle = AXLE_OF[i];
             let qc = &self.quarter_cars[axle];
             st.quarter[i] = qc.step(&st.quarter[i], st.road_accel_wheel_z[i], z_wheel[i]);
             dynamic_load[i] = qc.dynamic_tyre_load_n(&st.quarter[i]);
-            body_vert += 0.25 * qc.body_accel_m_s2(&st.quarter[i]);
+            body_corner[i] = qc.body_accel_m_s2(&st.quarter[i]);
         }
+        //    The body's vertical acceleration at the centre of gravity: the rigid body
+        //    through its corners, the CG midway across and l_f behind the front axle.
+        let body_vert = (k.cg_to_rear_m * 0.5 * (body_corner[0] + body_corner[1])
+            + k.cg_to_front_m * 0.5 * (body_corner[2] + body_corner[3]))
+            / k.wheelbase_m;
 
         //    Roll (Eq. 1) and pitch (Eq. 2) from the body's acceleration, and the load
         //    transfer they cause: the roll moment K_phi phi shared by the axles in
@@ -729,6 +734,7 @@ impl<'a> Simulation<'a> {
         self.diag.felt_accel = felt;
         self.diag.transferred_veh = [a_tr_x, a_tr_y];
         self.diag.body_accel_vert = body_vert;
+        self.diag.body_accel_corner = body_corner;
         self.diag.roll_rad = roll;
         self.diag.pitch_rad = pitch;
         self.diag.steer_rad = steer;
@@ -822,6 +828,10 @@ impl<'a> Simulation<'a> {
                 Channel::BodyAccelLong => st.specific_force[0],
                 Channel::BodyAccelLat => st.specific_force[1],
                 Channel::BodyAccelVert => d.body_accel_vert,
+                Channel::BodyAccelVertFl => d.body_accel_corner[0],
+                Channel::BodyAccelVertFr => d.body_accel_corner[1],
+                Channel::BodyAccelVertRl => d.body_accel_corner[2],
+                Channel::BodyAccelVertRr => d.body_accel_corner[3],
                 Channel::TransferredAccelLong => d.transferred_veh[0],
                 Channel::TransferredAccelLat => d.transferred_veh[1],
                 Channel::LongDispRel => dev,

@@ -85,8 +85,17 @@ channels! {
     BodyAccelLong = "body_accel_long_m_s2",
     /// Body acceleration across the vehicle axis, to the left [m/s^2].
     BodyAccelLat = "body_accel_lat_m_s2",
-    /// Vertical body acceleration, mean of the four quarter cars [m/s^2].
+    /// Vertical body acceleration at the centre of gravity, from the four quarter cars'
+    /// bodies as one rigid body [m/s^2].
     BodyAccelVert = "body_accel_vert_m_s2",
+    /// Vertical body acceleration over the front left wheel (its quarter car) [m/s^2].
+    BodyAccelVertFl = "body_accel_vert_fl_m_s2",
+    /// Vertical body acceleration, front right corner [m/s^2].
+    BodyAccelVertFr = "body_accel_vert_fr_m_s2",
+    /// Vertical body acceleration, rear left corner [m/s^2].
+    BodyAccelVertRl = "body_accel_vert_rl_m_s2",
+    /// Vertical body acceleration, rear right corner [m/s^2].
+    BodyAccelVertRr = "body_accel_vert_rr_m_s2",
     /// Transferred horizontal acceleration along the vehicle axis (section 4) [m/s^2].
     TransferredAccelLong = "transferred_accel_long_m_s2",
     /// Transferred horizontal acceleration across the vehicle axis [m/s^2].
