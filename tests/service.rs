@@ -2058,6 +2058,60 @@ fn a_sharded_study_survives_a_crash_with_every_run_once(backend: Backend) {
     assert_eq!(runs, (0..500).collect::<Vec<_>>());
 }
 
+/// OpenSees's own modal export as its user has it (`tests/fixtures/opensees-eigen/`: the
+/// `modalProperties` report, one `eigen N` Node recorder per mode, the node table) is a
+/// bridge model with multipart parts, the recorders as `shapes` parts; a recorder of the
+/// wrong length is named.
+#[test]
+fn an_opensees_modal_export_with_eigen_recorders_is_a_bridge_model() {
+    let db = Db::new(Backend::Sqlite).unwrap();
+    let s = Server::start(&db, &[]);
+    let c = client();
+    let dir =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/opensees-eigen");
+    let read = |name: &str| std::fs::read_to_string(dir.join(name)).unwrap();
+    let form = |broken: Option<usize>| {
+        let file = |text: String, name: String| {
+            reqwest::blocking::multipart::Part::text(text).file_name(name)
+        };
+        let mut form = reqwest::blocking::multipart::Form::new()
+            .part(
+                "modes",
+                file(read("modal_report.txt"), "modal_report.txt".into()),
+            )
+            .part("nodes", file(read("nodes.csv"), "nodes.csv".into()));
+        for k in 1..=12 {
+            let name = format!("mode{k}.out");
+            let mut text = read(&name);
+            if broken == Some(k) {
+                text = format!("{} 1.0 2.0\n", text.trim_end());
+            }
+            form = form.part("shapes", file(text, name));
+        }
+        form
+    };
+    let r = c
+        .post(s.url("/v1/bridge-models?name=opensees-girder&damping_ratio=0.05"))
+        .multipart(form(None))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 201, "{}", r.text().unwrap());
+    let created: Value = r.json().unwrap();
+    assert_eq!(created["bridge_model"]["modes"], 12);
+    assert_eq!(created["bridge_model"]["nodes"], 57);
+    let r = c
+        .post(s.url("/v1/bridge-models?damping_ratio=0.05"))
+        .multipart(form(Some(7)))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 400);
+    let text = r.text().unwrap();
+    assert!(
+        text.contains("mode7.out, line 1: 173 values in the row"),
+        "{text}"
+    );
+}
+
 /// A bridge described by its modes: stored (JSON or the CSV layout), its deck response to
 /// an uploaded record computed by the service and stored like an upload, and a simulation
 /// run on it; bad models and requests are named.

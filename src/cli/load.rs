@@ -140,60 +140,66 @@ pub struct Loaded {
     pub notes: Vec<String>,
 }
 
-/// A modal model: a JSON file, or a modes table with its shapes and node tables.
+/// A modal model: a JSON file, or a modes table (or a `modalProperties` report) with its
+/// shapes (a table, or one `eigen N` recorder file per mode) and node table.
 pub fn read_modal_model(
     modes: &Path,
-    shapes: Option<&Path>,
+    shapes: &[PathBuf],
     nodes: Option<&Path>,
     damping: Option<crate::input::modal_report::ModalDamping>,
 ) -> Result<crate::modal::ModalModel, String> {
+    use crate::input::modal::ShapeSource;
     let name = |p: &Path| p.display().to_string();
     let text = read_text(modes)?;
-    if crate::input::modal_report::is_modal_report(&text) {
-        let (Some(shapes), Some(nodes)) = (shapes, nodes) else {
+    let report = crate::input::modal_report::is_modal_report(&text);
+    if !report && damping.is_some() {
+        return Err("--damping and --rayleigh go with a modalProperties report; the modes table and JSON hold each mode's damping".into());
+    }
+    let nodes = match (shapes.is_empty(), nodes) {
+        (true, None) if !report => {
+            return crate::input::modal::read_modal_json(&text, &name(modes))
+                .map_err(|e| e.to_string())
+        }
+        (false, Some(nodes)) => nodes,
+        _ if report => {
             return Err(format!(
-                "{}: a modalProperties report needs --shapes (the mode-shape table) and --nodes",
+                "{}: a modalProperties report needs --shapes (the mode-shape table, or the `eigen N` recorder files) and --nodes",
                 name(modes)
-            ));
-        };
+            ))
+        }
+        _ => {
+            return Err(
+                "--shapes and --nodes go together (the CSV layout); a JSON model needs neither"
+                    .into(),
+            )
+        }
+    };
+    let table = crate::input::bridge::read_node_table(&read_text(nodes)?, &name(nodes))
+        .map_err(|e| e.to_string())?;
+    let shape_texts = shapes
+        .iter()
+        .map(|p| Ok((name(p), read_text(p)?)))
+        .collect::<Result<Vec<(String, String)>, String>>()?;
+    let refs: Vec<(&str, &str)> = shape_texts
+        .iter()
+        .map(|(n, t)| (n.as_str(), t.as_str()))
+        .collect();
+    let source = ShapeSource::of_files(&refs).map_err(|e| e.to_string())?;
+    if report {
         let damping = damping.ok_or_else(|| {
             format!("{}: a modalProperties report holds no damping: give --damping RATIO or --rayleigh A0,A1", name(modes))
         })?;
-        let table = crate::input::bridge::read_node_table(&read_text(nodes)?, &name(nodes))
-            .map_err(|e| e.to_string())?;
-        return crate::input::modal_report::read_modal_report(
+        return crate::input::modal_report::read_modal_report_from(
             &text,
             &name(modes),
-            &read_text(shapes)?,
-            &name(shapes),
+            source,
             table,
             damping,
         )
         .map_err(|e| e.to_string());
     }
-    if damping.is_some() {
-        return Err("--damping and --rayleigh go with a modalProperties report; the modes table and JSON hold each mode's damping".into());
-    }
-    match (shapes, nodes) {
-        (None, None) => {
-            crate::input::modal::read_modal_json(&text, &name(modes)).map_err(|e| e.to_string())
-        }
-        (Some(shapes), Some(nodes)) => {
-            let table = crate::input::bridge::read_node_table(&read_text(nodes)?, &name(nodes))
-                .map_err(|e| e.to_string())?;
-            crate::input::modal::read_modal_csv(
-                &text,
-                &name(modes),
-                &read_text(shapes)?,
-                &name(shapes),
-                table,
-            )
-            .map_err(|e| e.to_string())
-        }
-        _ => Err(
-            "--shapes and --nodes go together (the CSV layout); a JSON model needs neither".into(),
-        ),
-    }
+    crate::input::modal::read_modal_csv_from(&text, &name(modes), source, table)
+        .map_err(|e| e.to_string())
 }
 
 /// Reads the ground motion onto the deck axes and prints the readers' and the mapping's

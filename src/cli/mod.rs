@@ -340,9 +340,11 @@ enum Command {
         /// --nodes.
         #[arg(long, value_name = "FILE")]
         modes: PathBuf,
-        /// The mode-shape table (CSV: mode, node_id, phi_x, phi_y, phi_z).
-        #[arg(long, value_name = "FILE", requires = "nodes")]
-        shapes: Option<PathBuf>,
+        /// The mode-shape table (CSV: mode, node_id, phi_x, phi_y, phi_z), or one OpenSees
+        /// `eigen N` Node recorder file per mode (`--shapes mode*.out`; `-dof 1 2 3` over the
+        /// node table's nodes in its order, each named by its mode number).
+        #[arg(long, value_name = "FILE", requires = "nodes", num_args = 1..)]
+        shapes: Vec<PathBuf>,
         /// The deck node table (node id, chainage), any layout `simulate` reads.
         #[arg(long, value_name = "FILE")]
         nodes: Option<PathBuf>,
@@ -1010,8 +1012,7 @@ fn run(cli: Cli) -> Result<(), String> {
         } => {
             let ground = GroundArgs::from(ground);
             let damping = crate::input::modal_report::damping_from(damping, rayleigh.as_deref())?;
-            let model =
-                load::read_modal_model(&modes, shapes.as_deref(), nodes.as_deref(), damping)?;
+            let model = load::read_modal_model(&modes, &shapes, nodes.as_deref(), damping)?;
             let motion = load::load_ground(&ground)?;
             let options = crate::modal::ModalOptions {
                 dt_s: dt,

@@ -10,6 +10,7 @@ pub mod assemble;
 pub mod axes;
 pub mod bridge;
 pub mod describe;
+pub mod eigen_recorder;
 #[cfg(test)]
 pub(crate) mod fuzz;
 pub mod modal;

@@ -81,6 +81,61 @@ pub fn read_modal_csv(
     shapes_file: &str,
     nodes: Vec<DeckNode>,
 ) -> Result<ModalModel, InputError> {
+    read_modal_csv_from(
+        modes_text,
+        modes_file,
+        ShapeSource::Table(shapes_file, shapes_text),
+        nodes,
+    )
+}
+
+/// Where a modal model's shapes come from.
+#[derive(Debug, Clone, Copy)]
+pub enum ShapeSource<'a> {
+    /// The mode-shape table `mode,node_id,phi_x,phi_y,phi_z` (file name, text).
+    Table(&'a str, &'a str),
+    /// One OpenSees `eigen N` Node recorder file per mode (file name, text each;
+    /// [`super::eigen_recorder`]).
+    Recorders(&'a [(&'a str, &'a str)]),
+}
+
+impl<'a> ShapeSource<'a> {
+    /// The source that `files` (name, text) are: one table, or recorder outputs.
+    ///
+    /// # Errors
+    ///
+    /// No file, or a table among several files (a table holds every mode already).
+    pub fn of_files(files: &'a [(&'a str, &'a str)]) -> Result<Self, InputError> {
+        use super::eigen_recorder::is_recorder_output;
+        match files {
+            [] => Err(InputError::in_file(
+                "shapes",
+                "no mode shapes: give the mode-shape table, or one OpenSees `eigen N` recorder file per mode",
+            )),
+            [(file, text)] if !is_recorder_output(text) => Ok(ShapeSource::Table(file, text)),
+            _ => match files.iter().find(|(_, text)| !is_recorder_output(text)) {
+                Some((file, _)) => Err(InputError::at_line(
+                    file,
+                    1,
+                    "a table among several shape files: give one mode-shape table, or only recorder files (rows of numbers, one file per mode)",
+                )),
+                None => Ok(ShapeSource::Recorders(files)),
+            },
+        }
+    }
+}
+
+/// [`read_modal_csv`] with the shapes from a table or from OpenSees `eigen N` recorders.
+///
+/// # Errors
+///
+/// As [`read_modal_csv`], the shapes' as their source's reader finds them.
+pub fn read_modal_csv_from(
+    modes_text: &str,
+    modes_file: &str,
+    shapes: ShapeSource<'_>,
+    nodes: Vec<DeckNode>,
+) -> Result<ModalModel, InputError> {
     let columns = header(modes_text, modes_file)?;
     let need = |name: &str| {
         columns.get(name).copied().ok_or_else(|| {
@@ -162,14 +217,7 @@ pub fn read_modal_csv(
         return Err(InputError::in_file(modes_file, "no modes after the header"));
     }
 
-    fill_shapes(
-        &mut modes,
-        &index_of,
-        modes_file,
-        shapes_text,
-        shapes_file,
-        &nodes,
-    )?;
+    fill_shapes(&mut modes, &index_of, modes_file, shapes, &nodes)?;
     let model = ModalModel {
         nodes,
         modes,
@@ -184,9 +232,31 @@ pub fn read_modal_csv(
     Ok(model)
 }
 
-/// Fills the modes' shapes from a mode-shape table (`mode,node_id,phi_x,phi_y,phi_z`):
-/// every mode of `index_of` (its id → index in `modes`) at every deck node.
+/// Fills the modes' shapes from their source: every mode of `index_of` (its id → index
+/// in `modes`) at every deck node.
 pub(super) fn fill_shapes(
+    modes: &mut [Mode],
+    index_of: &HashMap<String, usize>,
+    modes_file: &str,
+    shapes: ShapeSource<'_>,
+    nodes: &[DeckNode],
+) -> Result<(), InputError> {
+    match shapes {
+        ShapeSource::Table(file, text) => {
+            fill_from_table(modes, index_of, modes_file, text, file, nodes)
+        }
+        ShapeSource::Recorders(files) => {
+            let mut ids = vec![String::new(); modes.len()];
+            for (id, &i) in index_of {
+                ids[i].clone_from(id);
+            }
+            super::eigen_recorder::fill_from_recorders(modes, &ids, modes_file, files, nodes)
+        }
+    }
+}
+
+/// Fills the modes' shapes from a mode-shape table (`mode,node_id,phi_x,phi_y,phi_z`).
+fn fill_from_table(
     modes: &mut [Mode],
     index_of: &HashMap<String, usize>,
     modes_file: &str,

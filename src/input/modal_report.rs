@@ -11,7 +11,7 @@
 use std::collections::HashMap;
 
 use super::bridge::DeckNode;
-use super::modal::fill_shapes;
+use super::modal::{fill_shapes, ShapeSource};
 use super::InputError;
 use crate::modal::{ModalModel, Mode};
 
@@ -202,6 +202,28 @@ pub fn read_modal_report(
     nodes: Vec<DeckNode>,
     damping: ModalDamping,
 ) -> Result<ModalModel, InputError> {
+    read_modal_report_from(
+        report_text,
+        report_file,
+        ShapeSource::Table(shapes_file, shapes_text),
+        nodes,
+        damping,
+    )
+}
+
+/// [`read_modal_report`] with the shapes from a table or from OpenSees `eigen N`
+/// recorders ([`ShapeSource`]).
+///
+/// # Errors
+///
+/// As [`read_modal_report`], the shapes' as their source's reader finds them.
+pub fn read_modal_report_from(
+    report_text: &str,
+    report_file: &str,
+    shapes: ShapeSource<'_>,
+    nodes: Vec<DeckNode>,
+    damping: ModalDamping,
+) -> Result<ModalModel, InputError> {
     if !is_modal_report(report_text) {
         return Err(InputError::at_line(
             report_file,
@@ -312,14 +334,7 @@ pub fn read_modal_report(
     };
     let total = translational("TOTAL MASS OF THE STRUCTURE")?;
     let free = translational("TOTAL FREE MASS OF THE STRUCTURE")?;
-    fill_shapes(
-        &mut modes,
-        &index_of,
-        report_file,
-        shapes_text,
-        shapes_file,
-        &nodes,
-    )?;
+    fill_shapes(&mut modes, &index_of, report_file, shapes, &nodes)?;
     let model = ModalModel {
         nodes,
         modes,

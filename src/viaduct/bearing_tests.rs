@@ -8,7 +8,7 @@ use super::*;
 use crate::modal::{deck_response, Integrator, ModalOptions};
 
 /// The structure of `scripts/reference/viaduct/bearings_ref.py`, as the spec states it.
-fn girder_on_bearings() -> ViaductSpec {
+pub(crate) fn girder_on_bearings() -> ViaductSpec {
     let sliding = json!({"stiffness_n_m": {"y": 1.0e9, "z": 5.0e9},
                          "rotational_stiffness_n_m_rad": {"x": 5.0e9}});
     let fixed = json!({"stiffness_n_m": {"x": 1.0e9, "y": 1.0e9, "z": 5.0e9},

@@ -672,7 +672,7 @@ pub fn build(spec: &ViaductSpec) -> Result<Viaduct, ViaductError> {
 }
 
 #[cfg(test)]
-mod bearing_tests;
+pub(crate) mod bearing_tests;
 #[cfg(test)]
 #[rustfmt::skip]
 mod opensees_reference;

@@ -258,7 +258,7 @@ pub async fn create_bridge_model(
 #[utoipa::path(post, path = "/v1/bridge-models/files", tag = "bridges",
     params(NewBridgeModelQuery),
     request_body(content = super::forms::BridgeModelFiles, content_type = "multipart/form-data",
-        description = "Parts `modes` (the modes table, CSV, or an OpenSees `modalProperties -file` report with `damping_ratio=` or `rayleigh=a0,a1`), `shapes` (the mode-shape table, CSV) and `nodes` (the deck node table); or one `model` part holding the JSON model"),
+        description = "Parts `modes` (the modes table, CSV, or an OpenSees `modalProperties -file` report with `damping_ratio=` or `rayleigh=a0,a1`), `shapes` (the mode-shape table, CSV; or one part per mode, each an OpenSees `recorder Node ... -dof 1 2 3 \"eigen N\"` file over the node table's nodes in its order, named by its mode number like `mode3.out`) and `nodes` (the deck node table); or one `model` part holding the JSON model"),
     responses(
         (status = 201, description = "Stored; as `POST /v1/bridge-models`", body = BridgeModelCreated),
         (status = 400, description = "A table cannot be read, or a value is out of range (the problem names the file, line, mode or node)", body = super::openapi::Problem, content_type = "application/problem+json"),
@@ -303,19 +303,33 @@ async fn store_bridge_model(
         if let Some((file, json)) = text("model")?.or(text("file")?) {
             return model_from_json(&json, &file);
         }
-        let (Some(modes), Some(shapes), Some(nodes)) = (text("modes")?, text("shapes")?, text("nodes")?) else {
+        // One `shapes` part (the table) or one per mode (OpenSees `eigen N` recorders).
+        let shape_parts = files
+            .iter()
+            .filter(|u| u.field == "shapes")
+            .map(|u| {
+                std::str::from_utf8(&u.bytes)
+                    .map(|t| (u.name.as_str(), t))
+                    .map_err(|e| format!("{}: not UTF-8 text: {e}", u.name))
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let (Some(modes), Some(nodes)) = (text("modes")?, text("nodes")?) else {
             return Err("give the model as JSON (the body, or a `model` part), or the parts `modes`, `shapes` and `nodes` (CSV)".to_owned());
         };
+        if shape_parts.is_empty() {
+            return Err("no `shapes` part: give the mode-shape table, or one OpenSees `eigen N` recorder file per mode, as `shapes` parts".to_owned());
+        }
+        let shapes = crate::input::modal::ShapeSource::of_files(&shape_parts).map_err(|e| e.to_string())?;
         let table = crate::input::bridge::read_node_table(&nodes.1, &nodes.0).map_err(|e| e.to_string())?;
         if crate::input::modal_report::is_modal_report(&modes.1) {
             let damping = damping.ok_or_else(|| {
                 format!("{}: a modalProperties report holds no damping: give damping_ratio= or rayleigh=a0,a1", modes.0)
             })?;
-            return crate::input::modal_report::read_modal_report(&modes.1, &modes.0, &shapes.1, &shapes.0, table, damping)
+            return crate::input::modal_report::read_modal_report_from(&modes.1, &modes.0, shapes, table, damping)
                 .map(|model| (model, None))
                 .map_err(|e| e.to_string());
         }
-        crate::input::modal::read_modal_csv(&modes.1, &modes.0, &shapes.1, &shapes.0, table)
+        crate::input::modal::read_modal_csv_from(&modes.1, &modes.0, shapes, table)
             .map(|model| (model, None))
             .map_err(|e| e.to_string())
     })

@@ -74,9 +74,11 @@ pub struct BridgeModelFiles {
     /// `damping_ratio=` or `rayleigh=a0,a1` in the query).
     #[schema(nullable = false)]
     pub modes: Option<FilePart>,
-    /// The mode-shape table (CSV: `mode,node_id,phi_x,phi_y,phi_z`).
+    /// The mode-shape table (CSV: `mode,node_id,phi_x,phi_y,phi_z`); or OpenSees'
+    /// `eigen N` Node recorder files, one part per mode (`-dof 1 2 3` over the node
+    /// table's nodes in its order), each named by its mode number (`mode3.out`).
     #[schema(nullable = false)]
-    pub shapes: Option<FilePart>,
+    pub shapes: Option<Vec<FilePart>>,
     /// The deck node table (`node,chainage_m`, an optional `support` column).
     #[schema(nullable = false)]
     pub nodes: Option<FilePart>,
