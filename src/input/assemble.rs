@@ -85,6 +85,8 @@ pub fn absolute_deck(
             steps,
             accel: axes,
             torsion,
+            supplied: std::array::from_fn(|axis| !recording.missing.contains(&axis)),
+            first_recorded_step: lead_rows,
         },
         notes,
     ))
@@ -104,6 +106,11 @@ pub struct AbsoluteDeck {
     pub accel: [Vec<f64>; 3],
     /// Torsional acceleration about X, laid out alike [rad/s^2], when supplied.
     pub torsion: Option<Vec<f64>>,
+    /// The directions the recording supplied (the others move with the ground).
+    pub supplied: [bool; 3],
+    /// The first step the recording holds (the earlier ones are the structure at rest,
+    /// moving with the ground).
+    pub first_recorded_step: usize,
 }
 
 impl AbsoluteDeck {
@@ -164,6 +171,105 @@ pub struct RecordFit {
     pub deck_dt_s: f64,
     /// The deck response ends before the record and the client accepted it.
     pub mismatch_accepted: bool,
+    /// For each direction the deck response supplies and the record moves in, the deck
+    /// node that follows the record most closely: a node on a support fixed to the
+    /// ground follows it exactly under the record the response was computed under.
+    #[serde(default)]
+    pub ground_agreement: Vec<GroundAgreement>,
+}
+
+/// How closely the deck node that moves most like the ground follows the record, in one
+/// direction.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, utoipa::ToSchema)]
+pub struct GroundAgreement {
+    /// `X`, `Y` or `Z`.
+    pub axis: String,
+    /// The node's chainage [m].
+    pub chainage_m: f64,
+    /// RMS of (node − ground) over the RMS of the ground, over the time both cover.
+    pub misfit: f64,
+}
+
+/// At or below this misfit a deck node moves with the ground: the print precision of FE
+/// output (six digits) and interpolation between different steps stay far below it.
+pub const MOVES_WITH_THE_GROUND: f64 = 0.01;
+
+/// For each direction, the deck node following `ground` most closely (see
+/// [`RecordFit::ground_agreement`]).
+fn ground_agreement(deck: &AbsoluteDeck, ground: &GroundMotion) -> Vec<GroundAgreement> {
+    let n = deck.chainage_m.len();
+    let end_s = deck.duration_s().min(ground.duration_s());
+    let steps: Vec<usize> = (deck.first_recorded_step..deck.steps)
+        .take_while(|&k| k as f64 * deck.dt_s <= end_s + 1e-9 * end_s.max(1.0))
+        .collect();
+    let mut out = Vec::new();
+    for axis in 0..3 {
+        if !deck.supplied[axis] || steps.is_empty() {
+            continue;
+        }
+        let g: Vec<f64> = steps
+            .iter()
+            .map(|&k| ground.sample(k as f64 * deck.dt_s)[axis])
+            .collect();
+        let ground_square: f64 = g.iter().map(|v| v * v).sum();
+        if ground_square <= 0.0 {
+            continue;
+        }
+        let accel = &deck.accel[axis];
+        let best = (0..n)
+            .map(|j| {
+                let square: f64 = steps
+                    .iter()
+                    .zip(&g)
+                    .map(|(&k, gk)| (accel[k * n + j] - gk).powi(2))
+                    .sum();
+                (j, (square / ground_square).sqrt())
+            })
+            .min_by(|a, b| a.1.total_cmp(&b.1));
+        if let Some((j, misfit)) = best {
+            out.push(GroundAgreement {
+                axis: ["X", "Y", "Z"][axis].to_owned(),
+                chainage_m: deck.chainage_m[j],
+                misfit,
+            });
+        }
+    }
+    out
+}
+
+/// What the agreement says, for the notes.
+fn agreement_note(agreement: &[GroundAgreement]) -> Option<String> {
+    let percent = |a: &GroundAgreement| format!("{:.3} %", 100.0 * a.misfit);
+    let with: Vec<&GroundAgreement> = agreement
+        .iter()
+        .filter(|a| a.misfit <= MOVES_WITH_THE_GROUND)
+        .collect();
+    if !with.is_empty() {
+        let list: Vec<String> = with
+            .iter()
+            .map(|a| {
+                format!(
+                    "{} (the node at {} m, to {})",
+                    a.axis,
+                    a.chainage_m,
+                    percent(a)
+                )
+            })
+            .collect();
+        return Some(format!(
+            "the deck moves with this record where it is fixed to the ground, in {}: the response was computed under it",
+            list.join(", ")
+        ));
+    }
+    let closest = agreement
+        .iter()
+        .min_by(|a, b| a.misfit.total_cmp(&b.misfit))?;
+    Some(format!(
+        "no deck node moves with this record (the closest, at {} m in {}, differs by {} of its RMS): right for a deck on bearings or flexible piers; where the deck sits on a support fixed to the ground, the response was computed under another record",
+        closest.chainage_m,
+        closest.axis,
+        percent(closest)
+    ))
 }
 
 /// Checks that `deck` can be the bridge's answer to `ground`: an analysis of the whole
@@ -173,12 +279,14 @@ pub struct RecordFit {
 /// would end where it ends and miss the rest of the shaking, so it is refused unless
 /// `mismatch` accepts it. One that goes on after the record holds the bridge's free
 /// vibration, which is noted. The time steps may differ (an FE program takes its own).
+/// The notes also say whether a deck node moves with the record (a support fixed to the
+/// ground), which confirms the pairing, or none does ([`RecordFit::ground_agreement`]).
 pub fn record_fit(
     deck: &AbsoluteDeck,
     ground: &GroundMotion,
     mismatch: RecordMismatch,
     file: &str,
-) -> Result<(RecordFit, Option<String>), InputError> {
+) -> Result<(RecordFit, Vec<String>), InputError> {
     let (deck_s, ground_s) = (deck.duration_s(), ground.duration_s());
     let tolerance_s = 2.0 * deck.dt_s.max(ground.dt_s()) + 1e-9 * ground_s;
     let mut fit = RecordFit {
@@ -187,6 +295,7 @@ pub fn record_fit(
         deck_duration_s: deck_s,
         deck_dt_s: deck.dt_s,
         mismatch_accepted: false,
+        ground_agreement: ground_agreement(deck, ground),
     };
     let short_s = ground_s - deck_s;
     let note = if short_s > tolerance_s {
@@ -219,7 +328,8 @@ pub fn record_fit(
     } else {
         None
     };
-    Ok((fit, note))
+    let agreement = agreement_note(&fit.ground_agreement);
+    Ok((fit, note.into_iter().chain(agreement).collect()))
 }
 
 /// [`absolute_deck`] as the solver's deck response, checked against `ground` by
@@ -325,7 +435,8 @@ mod tests {
         // Row 0 is the structure at rest (the ground), then the recording.
         assert_eq!(deck.sample(0.0, 0.0), [1.0, 2.0, 3.0]);
         assert_eq!(deck.sample(10.0, 0.5), [1.0, 1.0, 3.0]);
-        assert_eq!(notes.len(), 2, "{notes:?}");
+        assert_eq!(notes.len(), 3, "{notes:?}");
+        assert!(notes[2].starts_with("no deck node moves with this record"));
         let err = deck_response(
             &recording(AccelReference::Absolute, 0.3, vec![]),
             &ground(),
@@ -354,6 +465,8 @@ mod tests {
                 vec![0.0; 2 * steps],
             ],
             torsion: None,
+            supplied: [true; 3],
+            first_recorded_step: 0,
         }
     }
 
@@ -379,10 +492,59 @@ mod tests {
                 && (fit.ground_duration_s - 53.7).abs() < 1e-9
         );
         assert!((fit.deck_dt_s, fit.ground_dt_s) == (0.02, 0.01));
-        let note = note.unwrap();
         assert!(
-            note.starts_with("mismatch accepted: ") && note.contains("end at 36.2"),
-            "{note}"
+            note[0].starts_with("mismatch accepted: ") && note[0].contains("end at 36.2"),
+            "{note:?}"
+        );
+    }
+
+    /// A 20 s record moving in Y, and a deck whose first node sits on a support fixed to
+    /// the ground (it moves with the record it was computed under, at its own 0.02 s step)
+    /// and whose second swings twice as far.
+    #[test]
+    fn a_deck_node_on_a_fixed_support_confirms_its_record_and_another_record_is_named() {
+        let record = |f: f64| {
+            let n = 2001;
+            let y: Vec<f64> = (0..n)
+                .map(|k| (std::f64::consts::TAU * f * k as f64 * 0.01).sin())
+                .collect();
+            GroundMotion::new(0.01, vec![0.0; n], y, vec![0.0; n]).unwrap()
+        };
+        let (own, other) = (record(1.3), record(0.7));
+        let mut deck = deck_of(20.0, 0.02);
+        deck.supplied = [false, true, false];
+        for k in 0..deck.steps {
+            let g = own.sample(k as f64 * 0.02)[1];
+            deck.accel[1][2 * k] = g;
+            deck.accel[1][2 * k + 1] = 2.0 * g;
+        }
+        let (fit, notes) = record_fit(&deck, &own, RecordMismatch::Refuse, "f").unwrap();
+        assert_eq!(fit.ground_agreement.len(), 1);
+        let a = &fit.ground_agreement[0];
+        assert!(
+            a.axis == "Y" && a.chainage_m == 0.0 && a.misfit < 1e-12,
+            "{a:?}"
+        );
+        assert!(
+            notes[0].contains(
+                "moves with this record where it is fixed to the ground, in Y (the node at 0 m"
+            ),
+            "{notes:?}"
+        );
+        // The same response paired with another record of the same length: the duration
+        // fits, the supports do not.
+        let (fit, notes) = record_fit(&deck, &other, RecordMismatch::Refuse, "f").unwrap();
+        assert!(fit.ground_agreement[0].misfit > 0.5, "{fit:?}");
+        assert!(
+            notes[0].starts_with("no deck node moves with this record (the closest, at 0 m in Y"),
+            "{notes:?}"
+        );
+        // Directions the response does not supply, or the record does not move in, say nothing.
+        deck.supplied = [true, false, true];
+        let (fit, notes) = record_fit(&deck, &own, RecordMismatch::Refuse, "f").unwrap();
+        assert!(
+            fit.ground_agreement.is_empty() && notes.is_empty(),
+            "{notes:?}"
         );
     }
 
@@ -405,7 +567,7 @@ mod tests {
             )
             .unwrap();
             assert!(
-                !fit.mismatch_accepted && note.is_none(),
+                !fit.mismatch_accepted && note.is_empty(),
                 "{seconds} s: {note:?}"
             );
         }
@@ -414,8 +576,6 @@ mod tests {
         let (fit, note) =
             record_fit(&deck_of(50.0, 0.01), &record, RecordMismatch::Refuse, "f").unwrap();
         assert!(!fit.mismatch_accepted);
-        assert!(note
-            .unwrap()
-            .contains("goes on 10.000 s after the record ends (40 s)"));
+        assert!(note[0].contains("goes on 10.000 s after the record ends (40 s)"));
     }
 }
