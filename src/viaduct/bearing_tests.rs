@@ -147,14 +147,8 @@ fn a_short_span_among_long_ones_is_held_not_rigid() {
     };
     let spec = ViaductSpec {
         spans_m: vec![60.0, 1.0, 60.0],
-        section: Section {
-            e_pa: 3.3e10,
-            g_pa: 1.4e10,
-            a_m2: 7.5,
-            i_y_m4: 6.0,
-            i_z_m4: 60.0,
-            j_m4: 12.0,
-        },
+        // The embedded default's box girder.
+        section: crate::example::viaduct::viaduct_spec().section,
         mass_kg_m: 20_000.0,
         torsional_inertia_kg_m: None,
         supports: vec![
@@ -292,6 +286,30 @@ fn a_deck_too_slender_to_vibrate_is_refused_when_built() {
         .unwrap_or_default();
     assert!(
         e.starts_with("modes: the first mode's period is ") && e.contains("hardly vibrates"),
+        "{e}"
+    );
+}
+
+/// Column nodes count towards the node limit with the deck's: 581 deck nodes and 19
+/// columns on bearings, 4 nodes each above the base, make 657.
+#[test]
+fn deck_and_column_nodes_together_are_limited() {
+    let mut spec = girder_on_bearings();
+    let column = spec.supports[1].clone();
+    spec.spans_m = vec![29.0; 20];
+    spec.node_spacing_m = 1.0;
+    spec.supports = std::iter::once(spec.supports[0].clone())
+        .chain(std::iter::repeat_n(column, 19))
+        .chain(std::iter::once(spec.supports[0].clone()))
+        .collect();
+    let e = build(&spec)
+        .err()
+        .map(|e| e.to_string())
+        .unwrap_or_default();
+    assert!(
+        e.starts_with(
+            "supports: 581 deck nodes and 76 column nodes (above their bases): at most 600"
+        ),
         "{e}"
     );
 }

@@ -371,8 +371,9 @@ fn check_bearing(field: &str, bearing: &Bearing) -> Result<(), ViaductError> {
     Ok(())
 }
 
-/// The most deck nodes a viaduct may have: two dense 2N × 2N eigenproblems take 0.4 s
-/// at 300 nodes and 4.6 s at 600 (BENCHMARKS.md), growing as N³.
+/// The most nodes a viaduct may have, its deck's and its columns' together: two dense
+/// 2N × 2N eigenproblems take 0.4 s at 300 nodes and 4.6 s at 600 (BENCHMARKS.md),
+/// growing as N³.
 pub const MAX_NODES: usize = 600;
 
 impl ViaductSpec {
@@ -544,6 +545,26 @@ impl ViaductSpec {
                         nodes.to_string()
                     },
                     self.node_spacing_m
+                ),
+            ));
+        }
+        // Column nodes are nodes of the eigenproblem too: deck and columns together stay
+        // within what the deck alone may have, so that no spec costs more than before.
+        let column_nodes: usize = self
+            .supports
+            .iter()
+            .map(|s| match s {
+                Support::Column(c) => c.elements() - 1 + usize::from(c.bearing.is_some()),
+                _ => 0,
+            })
+            .sum();
+        if nodes + column_nodes > MAX_NODES {
+            return Err(invalid(
+                "supports",
+                format!(
+                    "{nodes} deck nodes and {column_nodes} column nodes (above their bases): at \
+                     most {MAX_NODES} together; give the columns fewer elements, or the deck a \
+                     larger node_spacing_m"
                 ),
             ));
         }
