@@ -87,6 +87,12 @@ impl Range {
         }
     }
 
+    /// What to say of `value` when it is out of range (`5e-324: give a value in [1, 2]
+    /// kg`), or `None` when it is in.
+    pub fn explain(&self, value: f64) -> Option<String> {
+        (!self.contains(value)).then(|| format!("{}: give a value in {self}", Number(value)))
+    }
+
     /// [`Range::check`] for a count or index.
     pub fn check_count(&self, field: &str, value: usize) -> Result<usize, OutOfRange> {
         self.check(field, value as f64).map(|_| value)
@@ -537,6 +543,11 @@ mod tests {
             "duration_s = 1e308 is out of range: give a value in (0, 3600] s"
         );
         assert_eq!(SPEED_M_S.to_string(), "[0, 40] m/s");
+        assert_eq!(
+            BODY_MASS_KG.explain(5e-324).as_deref(),
+            Some("5e-324: give a value in [100, 200000] kg")
+        );
+        assert_eq!(BODY_MASS_KG.explain(1500.0), None);
     }
 
     #[test]

@@ -90,14 +90,9 @@ impl Filter {
             } else {
                 b::SOIL_DAMPING_RATIO
             };
-            if range.contains(v) {
-                Ok(())
-            } else {
-                Err(invalid(
-                    &format!("filter.{name}"),
-                    format!("{}: give a value in {range}", b::Number(v)),
-                ))
-            }
+            range
+                .explain(v)
+                .map_or(Ok(()), |m| Err(invalid(&format!("filter.{name}"), m)))
         };
         match *self {
             Filter::KanaiTajimi { f_g_hz, zeta_g } => {
@@ -181,11 +176,8 @@ impl Envelope {
                     ("envelope.epsilon", epsilon, b::ENVELOPE_PEAK_AT),
                     ("envelope.eta", eta, b::ENVELOPE_END_VALUE),
                 ] {
-                    if !range.contains(value) {
-                        return Err(invalid(
-                            field,
-                            format!("{}: give a value in {range}", b::Number(value)),
-                        ));
+                    if let Some(m) = range.explain(value) {
+                        return Err(invalid(field, m));
                     }
                 }
             }

@@ -40,14 +40,9 @@ pub enum ModalError {
 
 /// `value` within `range`, else the error naming `field`.
 fn bounded(field: String, value: f64, range: bounds::Range) -> Result<(), ModalError> {
-    if range.contains(value) {
-        Ok(())
-    } else {
-        Err(invalid(
-            field,
-            format!("{}: give a value in {range}", bounds::Number(value)),
-        ))
-    }
+    range
+        .explain(value)
+        .map_or(Ok(()), |m| Err(invalid(field, m)))
 }
 
 fn invalid(field: impl Into<String>, message: impl Into<String>) -> ModalError {

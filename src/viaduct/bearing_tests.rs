@@ -226,6 +226,11 @@ fn bearing_specs_that_cannot_be_meant_are_refused_naming_the_field() {
         e.starts_with("supports[0].bearing: a pinned support is itself"),
         "{e}"
     );
+    let e = refuse(&|v| v["damping"] = json!({"ratio": 5.0}));
+    assert!(
+        e == "damping.ratio: 5: give a value in [0, 0.5] (a fraction of critical, not per cent)",
+        "{e}"
+    );
     let e = refuse(&|v| v["damping_ratio"] = json!(0.05));
     assert!(e.starts_with("damping: both"), "{e}");
     let e = refuse(&|v| v["damping"] = json!({"rayleigh": {"a0": 0.2, "a1": 0.5}}));

@@ -332,23 +332,16 @@ fn mesh(spec: &ViaductSpec) -> (Vec<f64>, Vec<usize>) {
 
 /// `value` within `range`, else the error naming `field`.
 fn bounded(field: &str, value: f64, range: crate::bounds::Range) -> Result<(), ViaductError> {
-    if range.contains(value) {
-        Ok(())
+    let Some(message) = range.explain(value) else {
+        return Ok(());
+    };
+    // A damping ratio of 5 is a percentage in the wrong field, the commonest slip.
+    let hint = if field.ends_with("damping_ratio") || field.ends_with("damping.ratio") {
+        " (a fraction of critical, not per cent)"
     } else {
-        // A damping ratio of 5 is a percentage in the wrong field, the commonest slip.
-        let hint = if field.ends_with("damping_ratio") {
-            " (a fraction of critical, not per cent)"
-        } else {
-            ""
-        };
-        Err(invalid(
-            field,
-            format!(
-                "{}: give a value in {range}{hint}",
-                crate::bounds::Number(value)
-            ),
-        ))
-    }
+        ""
+    };
+    Err(invalid(field, format!("{message}{hint}")))
 }
 
 /// Each stiffness of a bearing within its range.
