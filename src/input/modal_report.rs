@@ -38,7 +38,8 @@ pub enum ModalDamping {
 }
 
 impl ModalDamping {
-    fn ratio(&self, omega: f64) -> f64 {
+    /// The damping ratio of a mode of circular frequency `omega` [rad/s].
+    pub fn ratio(&self, omega: f64) -> f64 {
         match *self {
             ModalDamping::Ratio(z) => z,
             ModalDamping::Rayleigh { a0, a1 } => a0 / (2.0 * omega) + a1 * omega / 2.0,

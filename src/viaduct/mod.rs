@@ -372,13 +372,13 @@ pub const MAX_NODES: usize = 600;
 impl ViaductSpec {
     /// The damping ratio of a mode of circular frequency `omega_rad_s`.
     pub fn mode_damping_ratio(&self, omega_rad_s: f64) -> f64 {
-        match (self.damping, self.damping_ratio) {
-            (Some(Damping::Ratio(r)), _) | (None, Some(r)) => r,
-            (Some(Damping::Rayleigh(r)), _) => {
-                r.a0 / (2.0 * omega_rad_s) + r.a1 * omega_rad_s / 2.0
-            }
-            (None, None) => DEFAULT_DAMPING_RATIO,
-        }
+        use crate::input::modal_report::ModalDamping;
+        let damping = match (self.damping, self.damping_ratio) {
+            (Some(Damping::Ratio(r)), _) | (None, Some(r)) => ModalDamping::Ratio(r),
+            (Some(Damping::Rayleigh(r)), _) => ModalDamping::Rayleigh { a0: r.a0, a1: r.a1 },
+            (None, None) => ModalDamping::Ratio(DEFAULT_DAMPING_RATIO),
+        };
+        damping.ratio(omega_rad_s)
     }
 
     /// Checks every number and the count of supports.

@@ -289,30 +289,24 @@ async fn store_bridge_model(
         crate::input::modal_report::damping_from(query.damping_ratio, query.rayleigh.as_deref())
             .map_err(ApiError::BadRequest)?;
     let (model, viaduct) = off_thread(move || {
-        let text = |field: &str| -> Result<Option<(String, String)>, String> {
+        // Every part named `field`, as (file name, text).
+        let parts = |field: &str| -> Result<Vec<(&str, &str)>, String> {
             files
                 .iter()
-                .find(|u| u.field == field)
+                .filter(|u| u.field == field)
                 .map(|u| {
                     std::str::from_utf8(&u.bytes)
-                        .map(|t| (u.name.clone(), t.to_owned()))
+                        .map(|t| (u.name.as_str(), t))
                         .map_err(|e| format!("{}: not UTF-8 text: {e}", u.name))
                 })
-                .transpose()
+                .collect()
         };
+        let text = |field: &str| parts(field).map(|p| p.first().copied());
         if let Some((file, json)) = text("model")?.or(text("file")?) {
-            return model_from_json(&json, &file);
+            return model_from_json(json, file);
         }
         // One `shapes` part (the table) or one per mode (OpenSees `eigen N` recorders).
-        let shape_parts = files
-            .iter()
-            .filter(|u| u.field == "shapes")
-            .map(|u| {
-                std::str::from_utf8(&u.bytes)
-                    .map(|t| (u.name.as_str(), t))
-                    .map_err(|e| format!("{}: not UTF-8 text: {e}", u.name))
-            })
-            .collect::<Result<Vec<_>, _>>()?;
+        let shape_parts = parts("shapes")?;
         let (Some(modes), Some(nodes)) = (text("modes")?, text("nodes")?) else {
             return Err("give the model as JSON (the body, or a `model` part), or the parts `modes`, `shapes` and `nodes` (CSV)".to_owned());
         };
@@ -320,16 +314,16 @@ async fn store_bridge_model(
             return Err("no `shapes` part: give the mode-shape table, or one OpenSees `eigen N` recorder file per mode, as `shapes` parts".to_owned());
         }
         let shapes = crate::input::modal::ShapeSource::of_files(&shape_parts).map_err(|e| e.to_string())?;
-        let table = crate::input::bridge::read_node_table(&nodes.1, &nodes.0).map_err(|e| e.to_string())?;
-        if crate::input::modal_report::is_modal_report(&modes.1) {
+        let table = crate::input::bridge::read_node_table(nodes.1, nodes.0).map_err(|e| e.to_string())?;
+        if crate::input::modal_report::is_modal_report(modes.1) {
             let damping = damping.ok_or_else(|| {
                 format!("{}: a modalProperties report holds no damping: give damping_ratio= or rayleigh=a0,a1", modes.0)
             })?;
-            return crate::input::modal_report::read_modal_report_from(&modes.1, &modes.0, shapes, table, damping)
+            return crate::input::modal_report::read_modal_report_from(modes.1, modes.0, shapes, table, damping)
                 .map(|model| (model, None))
                 .map_err(|e| e.to_string());
         }
-        crate::input::modal::read_modal_csv_from(&modes.1, &modes.0, shapes, table)
+        crate::input::modal::read_modal_csv_from(modes.1, modes.0, shapes, table)
             .map(|model| (model, None))
             .map_err(|e| e.to_string())
     })
