@@ -90,6 +90,7 @@ fn library_assess() -> (f64, f64, f64) {
         supports: &supports,
         lane_width_m: 3.5,
         traffic: &traffic,
+        sweeps: None,
     };
     let stop = std::sync::atomic::AtomicBool::new(false);
     let a = assess(

@@ -650,3 +650,144 @@ fn an_event_posted_by_mistake_is_cancelled_and_its_links_answer() {
     assert_eq!(r.status().as_u16(), 409);
     s.kill();
 }
+
+/// An event asked for the paper's sweeps runs them on every bridge under its own deck
+/// response: the curves are those of the study a user would post on the bundled viaduct
+/// (the same modes under the same record), plotted on request; without them the plots
+/// say how to ask; a sweep that is not one of the paper's is refused, naming it.
+#[test]
+fn an_event_runs_the_papers_sweeps_when_asked() {
+    let db = Db::new(Backend::Sqlite).unwrap();
+    let s = Server::start(&db, &[]);
+    let c = client();
+    let (code, t) = put(&c, &s, "/v1/bridges/example-viaduct/traffic", &traffic(6));
+    assert_eq!(code, 200, "{t}");
+    let body = json!({"ground_motions": ["example-viaduct-record"],
+        "origin_time": "2026-12-18T00:00:00Z", "sweeps": "speed_sweep"});
+    let (code, job) = post(&c, &s, "/v1/events", &body);
+    assert_eq!(code, 202, "{job}");
+    let id = job["id"].as_str().unwrap().to_owned();
+    let event = wait_event(&c, &s, &id);
+    let outcome = &event["bridges"][0]["outcome"];
+    assert_eq!(outcome["state"], "assessed", "{event}");
+    assert!(
+        outcome.get("sweeps").is_none(),
+        "the summary leaves the curves out"
+    );
+    assert!(outcome["timings"]["sweeps_s"].as_f64().unwrap() > 0.0);
+    let bridge = get_json(&c, &s, format!("/v1/events/{id}/bridges/example-viaduct"));
+    let swept = bridge["sweeps"].as_array().unwrap();
+    assert_eq!(swept.len(), 3, "{bridge}");
+
+    // The study of the same sweep on the stored response of the same modes and record.
+    let (code, study) = post(
+        &c,
+        &s,
+        "/v1/studies",
+        &json!({"fields": ["viaduct"], "paper": "speed_sweep"}),
+    );
+    assert_eq!(code, 202, "{study}");
+    let study_id = study["id"].as_str().unwrap();
+    let start = Instant::now();
+    let curves = loop {
+        let got = get_json(&c, &s, format!("/v1/studies/{study_id}/curves?axis=speed"));
+        if got["state"] == "succeeded" {
+            break got["curves"].as_array().unwrap().clone();
+        }
+        assert!(start.elapsed() < Duration::from_secs(60), "{got}");
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    assert_eq!(curves.len(), 3);
+    for curve in swept {
+        let vehicle = &curve["vehicle"];
+        let twin = curves.iter().find(|c| &c["vehicle"] == vehicle).unwrap();
+        let (points, want) = (
+            curve["points"].as_array().unwrap(),
+            twin["points"].as_array().unwrap(),
+        );
+        assert_eq!(points.len(), 16, "{vehicle}");
+        let peak = points
+            .iter()
+            .map(|p| p["max_lateral_displacement_m"].as_f64().unwrap())
+            .fold(0.0, f64::max);
+        assert!(peak > 0.01, "{vehicle}: the record moves it ({peak} m)");
+        for (p, w) in points.iter().zip(want) {
+            assert_eq!(p["x"], w["x"]);
+            let (got, want) = (
+                p["max_lateral_displacement_m"].as_f64().unwrap(),
+                w["max_lateral_displacement_m"].as_f64().unwrap(),
+            );
+            // Deck responses computed for different lengths: the same up to rounding.
+            assert!(
+                (got - want).abs() <= 1e-9 * want.abs().max(1e-3),
+                "{vehicle} at {} m/s: {got} against the study's {want}",
+                p["x"]
+            );
+        }
+    }
+
+    let r = c
+        .get(s.url(&format!(
+            "/v1/events/{id}/bridges/example-viaduct/speed.png"
+        )))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 200);
+    assert_eq!(r.headers()["content-type"], "image/png");
+    assert_eq!(&r.bytes().unwrap()[..4], b"\x89PNG");
+    let r = c
+        .get(s.url(&format!(
+            "/v1/events/{id}/bridges/example-viaduct/origin.svg"
+        )))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 404);
+    let text = r.text().unwrap();
+    assert!(text.contains("origin_sweep"), "{text}");
+
+    // Without sweeps: the plot says how to ask for them.
+    let body = json!({"ground_motions": ["example-viaduct-record"], "origin_time": "2026-12-18T00:00:00Z"});
+    let (code, plain) = post(&c, &s, "/v1/events", &body);
+    assert_eq!(code, 202, "{plain}");
+    let plain = plain["id"].as_str().unwrap().to_owned();
+    wait_event(&c, &s, &plain);
+    let r = c
+        .get(s.url(&format!(
+            "/v1/events/{plain}/bridges/example-viaduct/speed.svg"
+        )))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 404);
+    let text = r.text().unwrap();
+    assert!(text.contains("`sweeps`"), "{text}");
+
+    // Not one of the paper's, in the JSON body and in the upload's query.
+    let body = json!({"ground_motions": ["example-viaduct-record"],
+        "origin_time": "2026-12-18T00:00:00Z", "sweeps": "fig7"});
+    let (code, problem) = post(&c, &s, "/v1/events", &body);
+    assert_eq!(code, 400, "{problem}");
+    assert!(
+        problem["detail"].as_str().unwrap().contains("sweeps"),
+        "{problem}"
+    );
+    let (record, _, _) = common::tour_files();
+    let form = reqwest::blocking::multipart::Form::new().part(
+        "record",
+        reqwest::blocking::multipart::Part::bytes(record.into_bytes()).file_name("tour.AT2"),
+    );
+    let r = c
+        .post(s.url("/v1/events/records?origin_time=2026-12-18T00:00:00Z&axes=X%3D%231&sweeps=all"))
+        .multipart(form)
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 400);
+    let problem: Value = r.json().unwrap();
+    assert!(
+        problem["detail"]
+            .as_str()
+            .unwrap()
+            .contains("sweeps: `all`"),
+        "{problem}"
+    );
+    s.kill();
+}

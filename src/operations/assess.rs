@@ -1,6 +1,7 @@
 //! One bridge under one record: its deck response from its modal model, its traffic
 //! snapshot run on it (each run ending with its summary window unless asked otherwise),
-//! and the risk per vehicle and per section that the closure policy reads.
+//! the risk per vehicle and per section that the closure policy reads, and, when asked,
+//! the paper's speed and origin sweeps on the same deck response.
 
 use std::sync::atomic::AtomicBool;
 use std::sync::Mutex;
@@ -12,9 +13,10 @@ use super::policy::{Advice, Policy, RecordIntensity, SectionCounts};
 use super::sections::{section_at, sections, Section, Support};
 use crate::modal::{ModalModel, ModalOptions};
 use crate::sim::{
-    solve_all, ExcitationField, GroundMotion, RiskSummary, Scenario, SimdLevel, SolverOptions,
+    solve_all, ExcitationField, GroundMotion, Measures, RiskSummary, Scenario, SimdLevel,
+    SolverOptions, SummaryWindow,
 };
-use crate::study::RunMeasures;
+use crate::study::{curves, run_all, Axis, Curve, PaperStudy, RunMeasures, StudySpec};
 
 /// One vehicle of a traffic snapshot, resolved.
 #[derive(Debug, Clone, PartialEq)]
@@ -38,6 +40,8 @@ pub struct BridgeCase<'a> {
     pub lane_width_m: f64,
     /// The vehicles on it.
     pub traffic: &'a [TrafficRun],
+    /// The paper's sweeps to run beside the traffic (the curves of its Fig. 6).
+    pub sweeps: Option<PaperStudy>,
 }
 
 /// The risk of one vehicle.
@@ -99,6 +103,9 @@ pub struct AssessTimings {
     pub deck_response_s: f64,
     /// The vehicle runs.
     pub runs_s: f64,
+    /// The paper's sweeps, when asked (0 otherwise).
+    #[serde(default)]
+    pub sweeps_s: f64,
 }
 
 /// A bridge assessed (before the policy's levels are put on it).
@@ -112,6 +119,8 @@ pub struct Assessed {
     pub off_deck: Vec<String>,
     /// Notes of the deck response (what was assumed).
     pub notes: Vec<String>,
+    /// The sweeps' curves (speed, then origin), empty unless asked.
+    pub sweeps: Vec<Curve>,
     /// Timings.
     pub timings: AssessTimings,
 }
@@ -142,6 +151,7 @@ pub fn assess(
         .traffic
         .iter()
         .map(|r| r.scenario.window_end_s(ground))
+        .chain(case.sweeps.map(|_| SummaryWindow::default().end_s(ground)))
         .filter(|t| t.is_finite())
         .fold(ground.duration_s(), f64::max);
     let recording = crate::modal::deck_response(
@@ -252,16 +262,80 @@ pub fn assess(
             .total_cmp(&b.margin_m)
             .then_with(|| a.label.cmp(&b.label))
     });
+    let started = Instant::now();
+    let sweeps = match case.sweeps {
+        Some(which) => sweep_curves(which, &field, case.lane_width_m, solver, level, stop)?,
+        None => Vec::new(),
+    };
+    let sweeps_s = if case.sweeps.is_some() {
+        started.elapsed().as_secs_f64()
+    } else {
+        0.0
+    };
     Ok(Assessed {
         sections: risks,
         ranked,
         off_deck,
         notes,
+        sweeps,
         timings: AssessTimings {
             deck_response_s,
             runs_s,
+            sweeps_s,
         },
     })
+}
+
+/// The paper's study `which` on `field` (the bridge's deck response under the event's
+/// record), as a study of it would run: each run ends with its summary window, every run
+/// counts whether or not it stays on the deck; the curves against speed, then origin.
+fn sweep_curves(
+    which: PaperStudy,
+    field: &ExcitationField,
+    lane_width_m: f64,
+    solver: &SolverOptions,
+    level: Option<SimdLevel>,
+    stop: &AtomicBool,
+) -> Result<Vec<Curve>, String> {
+    let spec = StudySpec {
+        paper: Some(which),
+        lane_width_m: Some(lane_width_m),
+        measures: Some(Measures::Window),
+        ..StudySpec::default()
+    };
+    let runs = spec.expand(&[field]).map_err(|e| format!("sweeps: {e}"))?;
+    let indices: Vec<usize> = (0..runs.len()).collect();
+    let done = Mutex::new(Vec::with_capacity(runs.len()));
+    let failed = Mutex::new(None::<String>);
+    run_all(
+        &[field],
+        &runs,
+        &indices,
+        solver,
+        level,
+        stop,
+        &|i, result| match result {
+            Ok(summary) => {
+                let width_m = runs[i].scenario.vehicle.width_m;
+                let m = RunMeasures::new(i, &summary, width_m, lane_width_m);
+                done.lock().unwrap_or_else(|p| p.into_inner()).push((i, m));
+            }
+            Err(e) => {
+                let mut first = failed.lock().unwrap_or_else(|p| p.into_inner());
+                first.get_or_insert_with(|| format!("sweeps: run {i}: {e}"));
+            }
+        },
+    );
+    if let Some(e) = failed.into_inner().unwrap_or_else(|p| p.into_inner()) {
+        return Err(e);
+    }
+    let done = done.into_inner().unwrap_or_else(|p| p.into_inner());
+    if done.len() < runs.len() {
+        return Err("stopped before every sweep run ended".into());
+    }
+    let mut out = curves(&runs, &done, Axis::SpeedMS);
+    out.extend(curves(&runs, &done, Axis::OriginChainageM));
+    Ok(out)
 }
 
 /// Where a vehicle was when its lateral displacement peaked in the window: between its
@@ -300,5 +374,146 @@ impl Assessed {
             s.level = policy.level_name(level).to_owned();
         }
         advice
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::sync::atomic::AtomicBool;
+
+    use super::{assess, BridgeCase, TrafficRun};
+    use crate::operations::Support;
+    use crate::sim::{
+        simulate, ExcitationField, Measures, Origin, Preset, Scenario, SimdLevel, SolverOptions,
+        VehicleParams,
+    };
+    use crate::study::{Axis, PaperStudy};
+
+    /// The paper's Fig. 6 sweeps run beside the traffic: three curves against speed (0 to
+    /// 30 m/s by 2) and three against origin (every deck node), each point the run a user
+    /// would make alone with the scalar solver on the same deck response; the traffic's
+    /// answer is the one without the sweeps.
+    #[test]
+    fn the_sweeps_are_the_runs_a_study_would_make() {
+        let example = crate::example::viaduct::build_example().unwrap();
+        let (deck, _) = crate::input::assemble::deck_response(
+            &example.deck,
+            &example.ground,
+            crate::input::assemble::RecordMismatch::Refuse,
+            "example",
+        )
+        .unwrap();
+        let (start_m, end_m, nodes) = (deck.start_m(), deck.end_m(), deck.n_nodes());
+        let field = ExcitationField::new(example.ground.clone(), Some(deck));
+        let traffic: Vec<TrafficRun> = [(Preset::Car, 300.0), (Preset::Truck, 900.0)]
+            .into_iter()
+            .map(|(preset, chainage)| {
+                let mut s = Scenario::new(
+                    VehicleParams::preset(preset),
+                    Origin::ChainageM(chainage),
+                    18.0,
+                );
+                s.measures = Measures::WindowOnDeck;
+                TrafficRun {
+                    label: format!("{preset:?}"),
+                    class: s.vehicle.name.clone(),
+                    scenario: s,
+                }
+            })
+            .collect();
+        let supports = [
+            Support {
+                name: "A1".into(),
+                chainage_m: start_m,
+            },
+            Support {
+                name: "A2".into(),
+                chainage_m: end_m,
+            },
+        ];
+        let mut case = BridgeCase {
+            model: &example.viaduct.model,
+            supports: &supports,
+            lane_width_m: 3.5,
+            traffic: &traffic,
+            sweeps: None,
+        };
+        let (options, stop) = (SolverOptions::default(), AtomicBool::new(false));
+        let plain = assess(&case, &example.ground, &options, SimdLevel::best(), &stop).unwrap();
+        assert!(plain.sweeps.is_empty());
+        case.sweeps = Some(PaperStudy::Fig6);
+        let swept = assess(&case, &example.ground, &options, SimdLevel::best(), &stop).unwrap();
+        assert_eq!(swept.ranked, plain.ranked);
+        assert!(swept.timings.sweeps_s > 0.0);
+
+        let speed: Vec<_> = swept
+            .sweeps
+            .iter()
+            .filter(|c| c.axis == Axis::SpeedMS)
+            .collect();
+        let origin: Vec<_> = swept
+            .sweeps
+            .iter()
+            .filter(|c| c.axis == Axis::OriginChainageM)
+            .collect();
+        assert_eq!((speed.len(), origin.len()), (3, 3), "{:?}", swept.sweeps);
+        let mut names: Vec<&str> = speed.iter().map(|c| c.vehicle.as_str()).collect();
+        names.sort_unstable();
+        assert_eq!(names, ["bus", "car", "truck"]);
+        for c in &speed {
+            let xs: Vec<f64> = c.points.iter().map(|p| p.x).collect();
+            let want: Vec<f64> = (0..16).map(|k| 2.0 * k as f64).collect();
+            assert_eq!(xs, want, "{}", c.vehicle);
+            assert_eq!(c.origin_chainage_m, Some(start_m));
+        }
+        for c in &origin {
+            assert_eq!(c.points.len(), nodes, "{}", c.vehicle);
+            assert_eq!(c.speed_m_s, Some(20.0));
+        }
+
+        // Points checked against the scalar solver, run by run (the batch solver is held
+        // to 1e-12 of it, tests/batch.rs).
+        let check = |preset: Preset, origin_m: f64, speed_m_s: f64, got_m: f64| {
+            let mut s = Scenario::new(
+                VehicleParams::preset(preset),
+                Origin::ChainageM(origin_m),
+                speed_m_s,
+            );
+            s.measures = Measures::Window;
+            let want = simulate(&field, &s, &options, None)
+                .unwrap()
+                .summary
+                .max_lateral_displacement_window
+                .value;
+            assert!(
+                (got_m - want).abs() <= 1e-12 * want.abs().max(1e-3),
+                "{preset:?} from {origin_m} m at {speed_m_s} m/s: {got_m} against {want}"
+            );
+        };
+        let bus = |curves: &[&crate::study::Curve]| {
+            curves
+                .iter()
+                .find(|c| c.vehicle == "bus")
+                .map(|c| c.points.clone())
+                .unwrap()
+        };
+        let bus_speed = bus(&speed);
+        for p in [&bus_speed[0], &bus_speed[7], &bus_speed[15]] {
+            check(
+                Preset::Bus,
+                start_m,
+                p.x,
+                p.measures.max_lateral_displacement_m,
+            );
+        }
+        let bus_origin = bus(&origin);
+        let mid = &bus_origin[nodes / 2];
+        check(
+            Preset::Bus,
+            mid.x,
+            20.0,
+            mid.measures.max_lateral_displacement_m,
+        );
+        assert!(mid.measures.max_lateral_displacement_m > 0.0);
     }
 }

@@ -5,14 +5,16 @@
 
 use std::collections::BTreeMap;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::fragility::{fit_lognormal, Fragility};
 use super::spec::StudyRun;
 use crate::sim::{RiskSummary, Travel};
 
 /// The quantity a curve runs along.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, utoipa::ToSchema)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize, utoipa::ToSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum Axis {
     /// Intended speed [m/s].
@@ -24,7 +26,7 @@ pub enum Axis {
 }
 
 /// The risk measures of one run, as the curves and rankings show them.
-#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct RunMeasures {
     /// Index of the run in the study.
     pub run: usize,
@@ -67,7 +69,7 @@ impl RunMeasures {
 }
 
 /// One point of a curve.
-#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct CurvePoint {
     /// Where along the axis.
     pub x: f64,
@@ -77,7 +79,7 @@ pub struct CurvePoint {
 }
 
 /// Runs that differ only along one axis.
-#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct Curve {
     /// What varies.
     pub axis: Axis,

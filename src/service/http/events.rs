@@ -18,6 +18,7 @@ use crate::service::jobs::kinds::event::{
 };
 use crate::service::store::{now_rfc3339, parse_rfc3339, InputTable, JobState, NewJob};
 use crate::sim::Measures;
+use crate::study::{Axis, Curve, PaperStudy};
 
 /// Most records one event may name.
 const MAX_RECORDS: usize = 20;
@@ -42,6 +43,12 @@ pub struct EventRequest {
     /// does not change) or `whole_run` (to the record's end).
     #[serde(default)]
     pub measures: Option<Measures>,
+    /// The paper's sweeps to run on every bridge beside its traffic, under the same deck
+    /// response: `fig6` (both), `speed_sweep` (car, bus, truck at rest to 30 m/s by 2 m/s
+    /// from the entry) or `origin_sweep` (from every deck node at 20 m/s). Default none:
+    /// they add 3 runs per deck node and 48 per bridge to the event.
+    #[serde(default)]
+    pub sweeps: Option<PaperStudy>,
 }
 
 /// Query of `POST /v1/events` with the record uploaded as multipart `record` parts.
@@ -57,6 +64,10 @@ pub struct EventQuery {
     bridges: Option<String>,
     /// `window` (default) or `whole_run`.
     measures: Option<String>,
+    /// The paper's sweeps on every bridge: `fig6`, `speed_sweep` or `origin_sweep`
+    /// (default none; as in the JSON body).
+    #[param(value_type = Option<PaperStudy>)]
+    sweeps: Option<String>,
     /// A name for the uploaded record.
     name: Option<String>,
     /// Format of the record files (default: detected).
@@ -338,6 +349,7 @@ async fn create_event(
         ground_motions: request.ground_motions,
         policy,
         measures: request.measures.unwrap_or(Measures::Window),
+        sweeps: request.sweeps,
         bridges,
     };
     let text = serde_json::to_string(&job).map_err(|e| ApiError::Internal(e.to_string()))?;
@@ -464,6 +476,18 @@ async fn take_event(
             ))),
         })
         .transpose()?;
+    let sweeps = q
+        .sweeps
+        .as_deref()
+        .map(|w| match w {
+            "fig6" => Ok(PaperStudy::Fig6),
+            "speed_sweep" => Ok(PaperStudy::SpeedSweep),
+            "origin_sweep" => Ok(PaperStudy::OriginSweep),
+            other => Err(ApiError::BadRequest(format!(
+                "sweeps: `{other}` is not fig6, speed_sweep or origin_sweep"
+            ))),
+        })
+        .transpose()?;
     let upload = GroundMotionQuery {
         name: q
             .name
@@ -498,6 +522,7 @@ async fn take_event(
             station: q.station,
             bridges,
             measures,
+            sweeps,
         },
     )
     .await
@@ -567,6 +592,7 @@ pub async fn get_event(
                     .map_or_else(|| pending.to_owned(), |o| o.state.clone()),
                 outcome: outcome.map(|mut o| {
                     o.vehicles.truncate(10);
+                    o.sweeps.clear();
                     o
                 }),
                 vehicles_total,
@@ -661,15 +687,16 @@ async fn bridge_outcome(
     serde_json::from_str(&text).map_err(|e| ApiError::Internal(e.to_string()))
 }
 
-/// `GET /v1/events/{id}/bridges/{bridge}/{plot}`: `risk-map.svg` or `risk-map.png`.
+/// `GET /v1/events/{id}/bridges/{bridge}/{plot}`: `risk-map`, and with the event's
+/// `sweeps` `speed` and `origin`, as `.svg` or `.png`.
 #[utoipa::path(get, path = "/v1/events/{id}/bridges/{bridge}/{plot}", tag = "events",
     params(("id" = String, Path, description = "The event's id"), ("bridge" = String, Path, description = "The bridge's id"),
-           ("plot" = String, Path, description = "`risk-map.svg` or `risk-map.png` (bare `risk-map`: by `Accept`): every vehicle's margin to the lane limit at the chainage where it peaked, by class, the supports marked (docs/plots.md)", example = "risk-map.png")),
+           ("plot" = String, Path, description = "`risk-map.svg` or `risk-map.png` (bare `risk-map`: by `Accept`): every vehicle's margin to the lane limit at the chainage where it peaked, by class, the supports marked; `speed` and `origin` (an event posted with `sweeps`): the paper's Fig. 6 curves on this bridge under the event's record (docs/plots.md)", example = "risk-map.png")),
     responses(
-        (status = 200, description = "The bridge's risk map in this event, titled with the bridge, the advice and the record", content(
+        (status = 200, description = "The bridge's risk map in this event, titled with the bridge, the advice and the record; or its sweep's curves", content(
             (String = "image/svg+xml"),
             (super::forms::PngImage = "image/png"))),
-        (status = 404, description = "No such event, bridge in it or plot, or not assessed yet", body = super::openapi::Problem, content_type = "application/problem+json"),
+        (status = 404, description = "No such event, bridge in it or plot, not assessed yet, or a sweep the event did not run", body = super::openapi::Problem, content_type = "application/problem+json"),
     ))]
 pub async fn event_bridge_plot(
     State(state): State<ApiState>,
@@ -678,11 +705,16 @@ pub async fn event_bridge_plot(
     headers: axum::http::HeaderMap,
 ) -> Result<Response, ApiError> {
     let (name, format) = super::studies::plot_format(&plot, &headers);
-    if name != "risk-map" {
-        return Err(ApiError::NotFound(format!(
-            "no plot `{plot}` of an event's bridge: risk-map.svg or risk-map.png"
-        )));
-    }
+    let sweep_axis = match name.as_str() {
+        "risk-map" => None,
+        "speed" => Some(Axis::SpeedMS),
+        "origin" => Some(Axis::OriginChainageM),
+        _ => {
+            return Err(ApiError::NotFound(format!(
+                "no plot `{plot}` of an event's bridge: risk-map, speed or origin, as .svg or .png"
+            )))
+        }
+    };
     let (_, request) = event_job(&state, &tenant, &id).await?;
     let outcome = bridge_outcome(&state, &id, &request, &bridge).await?;
     let level = outcome
@@ -696,6 +728,25 @@ pub async fn event_bridge_plot(
         .ground_motion(&outcome.record.ground_motion)
         .await?
         .map_or_else(|| outcome.record.ground_motion.clone(), |g| g.0.name);
+    if let Some(axis) = sweep_axis {
+        let curves: Vec<Curve> = outcome
+            .sweeps
+            .into_iter()
+            .filter(|c| c.axis == axis)
+            .collect();
+        if curves.is_empty() {
+            let asked = match axis {
+                Axis::SpeedMS => "fig6 or speed_sweep",
+                _ => "fig6 or origin_sweep",
+            };
+            return Err(ApiError::NotFound(format!(
+                "bridge {bridge} in event {id} has no {name} sweep: post the event with `sweeps`: {asked}"
+            )));
+        }
+        let place = format!("{record} on {}{level}", outcome.name);
+        let figure = crate::plot::displacement_curves(&curves, &[record], &place);
+        return super::studies::plot_response(&figure, format);
+    }
     let title = format!(
         "{}: margin to the lane limit of its {} vehicles{level} — {record}, {}",
         outcome.name,

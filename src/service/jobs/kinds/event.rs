@@ -15,7 +15,7 @@ use crate::operations::{
 use crate::service::jobs::queue::Claim;
 use crate::service::jobs::worker::{Outcome, Shared};
 use crate::sim::{Measures, Origin, Scenario, SolverOptions};
-use crate::study::ExplicitRun;
+use crate::study::{Curve, ExplicitRun, PaperStudy};
 
 /// An event as queued: everything fixed when it was posted (the policy, each bridge's
 /// set-up, record and traffic snapshot), so that it assesses what was in force then.
@@ -35,6 +35,9 @@ pub struct EventJob {
     pub policy: PolicySpec,
     /// What the runs measure (`window`: each ends with its summary window).
     pub measures: Measures,
+    /// The paper's sweeps run on each bridge beside its traffic (none by default).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sweeps: Option<PaperStudy>,
     /// The bridges, one shard each.
     pub bridges: Vec<EventBridge>,
 }
@@ -130,6 +133,11 @@ pub struct BridgeOutcome {
     pub vehicles: Vec<VehicleRisk>,
     /// Labels of the vehicles that were not on the deck in the window.
     pub off_deck: Vec<String>,
+    /// The paper's sweeps on this bridge under the event's record, when the event asked
+    /// for them (`sweeps`): the curves against speed, then origin, each point a run's
+    /// measures (as a study's `curves`). Only in `GET /v1/events/{id}/bridges/{bridge}`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub sweeps: Vec<Curve>,
     /// Deck response and runs [s].
     pub timings: crate::operations::assess::AssessTimings,
 }
@@ -150,6 +158,7 @@ impl EventBridge {
             sections: Vec::new(),
             vehicles: Vec::new(),
             off_deck: Vec::new(),
+            sweeps: Vec::new(),
             timings: Default::default(),
         }
     }
@@ -282,6 +291,7 @@ async fn assess_bridge(
     };
     let (supports, lane_width_m) = (bridge.supports.clone(), bridge.lane_width_m);
     let level = shared.solver.simd();
+    let sweeps = job.sweeps;
     let stop_runs = stop.clone();
     let assessed = shared
         .solver
@@ -291,6 +301,7 @@ async fn assess_bridge(
                 supports: &supports,
                 lane_width_m,
                 traffic: &runs,
+                sweeps,
             };
             assess(&case, &ground, &SolverOptions::default(), level, &stop_runs)
         })
@@ -326,6 +337,7 @@ async fn assess_bridge(
     out.sections = assessed.sections;
     out.vehicles = assessed.ranked;
     out.off_deck = assessed.off_deck;
+    out.sweeps = assessed.sweeps;
     out.timings = assessed.timings;
     Ok(out)
 }
