@@ -741,9 +741,7 @@ fn an_event_runs_the_papers_sweeps_when_asked() {
         )))
         .send()
         .unwrap();
-    assert_eq!(r.status().as_u16(), 404);
-    let text = r.text().unwrap();
-    assert!(text.contains("origin_sweep"), "{text}");
+    common::assert_problem(r, 404, "origin_sweep");
 
     // Without sweeps: the plot says how to ask for them.
     let body = json!({"ground_motions": ["example-viaduct-record"], "origin_time": "2026-12-18T00:00:00Z"});
@@ -757,19 +755,13 @@ fn an_event_runs_the_papers_sweeps_when_asked() {
         )))
         .send()
         .unwrap();
-    assert_eq!(r.status().as_u16(), 404);
-    let text = r.text().unwrap();
-    assert!(text.contains("`sweeps`"), "{text}");
+    common::assert_problem(r, 404, "`sweeps`");
 
     // Not one of the paper's, in the JSON body and in the upload's query.
     let body = json!({"ground_motions": ["example-viaduct-record"],
         "origin_time": "2026-12-18T00:00:00Z", "sweeps": "fig7"});
-    let (code, problem) = post(&c, &s, "/v1/events", &body);
-    assert_eq!(code, 400, "{problem}");
-    assert!(
-        problem["detail"].as_str().unwrap().contains("sweeps"),
-        "{problem}"
-    );
+    let r = c.post(s.url("/v1/events")).json(&body).send().unwrap();
+    common::assert_problem(r, 400, "sweeps");
     let (record, _, _) = common::tour_files();
     let form = reqwest::blocking::multipart::Form::new().part(
         "record",
@@ -780,14 +772,10 @@ fn an_event_runs_the_papers_sweeps_when_asked() {
         .multipart(form)
         .send()
         .unwrap();
-    assert_eq!(r.status().as_u16(), 400);
-    let problem: Value = r.json().unwrap();
-    assert!(
-        problem["detail"]
-            .as_str()
-            .unwrap()
-            .contains("sweeps: `all`"),
-        "{problem}"
+    common::assert_problem(
+        r,
+        400,
+        "sweeps: `all` is not fig6, speed_sweep or origin_sweep",
     );
     s.kill();
 }

@@ -246,6 +246,15 @@ pub fn get_json(c: &Client, s: &Server, path: impl AsRef<str>) -> Value {
     c.get(s.url(path.as_ref())).send().unwrap().json().unwrap()
 }
 
+/// Asserts that `r` is a problem of `status` whose detail says `says`; its body.
+pub fn assert_problem(r: reqwest::blocking::Response, status: u16, says: &str) -> Value {
+    assert_eq!(r.status().as_u16(), status);
+    let problem: Value = r.json().unwrap_or(Value::Null);
+    let detail = problem["detail"].as_str().unwrap_or_default();
+    assert!(detail.contains(says), "want {says:?} in {problem}");
+    problem
+}
+
 pub fn client() -> Client {
     Client::builder()
         .timeout(Duration::from_secs(30))

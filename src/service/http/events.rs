@@ -465,29 +465,9 @@ async fn take_event(
         )
     })?;
     parse_rfc3339("origin_time", &origin_time).map_err(ApiError::BadRequest)?;
-    let measures = q
-        .measures
-        .as_deref()
-        .map(|m| match m {
-            "window" => Ok(Measures::Window),
-            "whole_run" => Ok(Measures::WholeRun),
-            other => Err(ApiError::BadRequest(format!(
-                "measures: `{other}` is not window or whole_run"
-            ))),
-        })
-        .transpose()?;
-    let sweeps = q
-        .sweeps
-        .as_deref()
-        .map(|w| match w {
-            "fig6" => Ok(PaperStudy::Fig6),
-            "speed_sweep" => Ok(PaperStudy::SpeedSweep),
-            "origin_sweep" => Ok(PaperStudy::OriginSweep),
-            other => Err(ApiError::BadRequest(format!(
-                "sweeps: `{other}` is not fig6, speed_sweep or origin_sweep"
-            ))),
-        })
-        .transpose()?;
+    let measures: Option<Measures> = query_choice("measures", &q.measures, "window or whole_run")?;
+    let sweeps: Option<PaperStudy> =
+        query_choice("sweeps", &q.sweeps, "fig6, speed_sweep or origin_sweep")?;
     let upload = GroundMotionQuery {
         name: q
             .name
@@ -529,6 +509,22 @@ async fn take_event(
 }
 
 use axum::extract::FromRequest;
+
+/// A query parameter naming one of an enumeration's (snake_case) values, as the JSON body
+/// names it.
+fn query_choice<T: serde::de::DeserializeOwned>(
+    field: &str,
+    value: &Option<String>,
+    choices: &str,
+) -> Result<Option<T>, ApiError> {
+    value
+        .as_deref()
+        .map(|v| {
+            serde_json::from_value(serde_json::Value::String(v.to_owned()))
+                .map_err(|_| ApiError::BadRequest(format!("{field}: `{v}` is not {choices}")))
+        })
+        .transpose()
+}
 
 async fn event_job(
     state: &ApiState,
