@@ -194,6 +194,7 @@ fn a_generated_python_client_runs_the_readme_tour_unmodified() {
         db.server_log()
     );
     assert!(text.contains("tour: done"), "{text}");
+    assert!(text.contains("its speed sweep: "), "{text}");
 }
 
 /// schemathesis over every operation but the event streams (they end only with their

@@ -19,7 +19,7 @@ import time
 
 from quakedrive_client import AuthenticatedClient
 from quakedrive_client.api.bridges import create_bridge, create_bridge_model, upload_bridge_response
-from quakedrive_client.api.events import get_event, post_event_records
+from quakedrive_client.api.events import get_event, get_event_bridge, post_event_records
 from quakedrive_client.api.service import bridge_status, put_service, put_traffic
 from quakedrive_client.api.webhooks import create_subscription
 from quakedrive_client.api.ground_motions import upload_ground_motion
@@ -35,7 +35,9 @@ from quakedrive_client.api.studies import (
     submit_study,
 )
 from quakedrive_client.models import (
+    Axis,
     BridgeModelCreated,
+    BridgeOutcome,
     BridgeOut,
     BridgeResponseFiles,
     BridgeResponseOut,
@@ -304,6 +306,7 @@ with open(os.path.join(FILES, "RSN6_IMPVALL.I_I-ELC180.AT2"), "rb") as f:
             body=EventFiles(record=[record]),
             origin_time="2026-12-18T05:46:52+09:00",
             axes="X=#1,Y=#1,Z=0.667*#1",
+            sweeps=PaperStudy.SPEED_SWEEP,
         ),
         202,
         JobOut,
@@ -321,6 +324,12 @@ assert {v.label for v in outcome.vehicles} | set(outcome.off_deck) <= {v.label f
 status_now = expect(bridge_status.sync_detailed(bridge, client=client), 200, StatusOut)
 assert status_now.event == event.id and status_now.level == level, status_now
 step(f"event {event.id}: advice {level} ({len(outcome.reasons)} reasons), pushed and verified")
+ranked = expect(get_event_bridge.sync_detailed(event.id, bridge, client=client), 200, BridgeOutcome)
+assert len(ranked.sweeps) == 3, ranked.sweeps
+for curve in ranked.sweeps:
+    assert curve.axis == Axis.SPEED_M_S and [p.x for p in curve.points] == [2.0 * k for k in range(16)], curve
+    assert all(p.max_lateral_displacement_m >= 0 for p in curve.points), curve
+step(f"its speed sweep: {', '.join(c.vehicle for c in ranked.sweeps)}, 16 speeds each")
 
 step("a bad key: a typed problem")
 stranger = AuthenticatedClient(base_url=BASE, token="qd_not-a-key")
