@@ -579,3 +579,54 @@ fn an_event_is_delivered_once_per_subscription_through_a_worker_kill() {
     }
     panic!("three kills caught no running assessment");
 }
+
+/// An event's feed entry, written by the worker process that ended the event, reaches an
+/// event stream open on the API process at once, by the database's notification: the
+/// API process here polls its streams only every 60 s, past this test's 30 s.
+#[test]
+fn an_event_reaches_a_stream_on_another_process_at_once() {
+    use std::io::Read;
+    let Some(db) = Db::new(Backend::Postgres) else {
+        return;
+    };
+    let api = Server::start(&db, &["--role", "api", "--poll-s", "60"]);
+    let worker = Server::start(&db, WORKER);
+    let c = client();
+    let mut stream = c.get(api.url("/v1/stream")).send().unwrap();
+    assert_eq!(stream.status().as_u16(), 200);
+    let (tx, rx) = std::sync::mpsc::channel::<String>();
+    std::thread::spawn(move || {
+        let mut buf = [0u8; 4096];
+        while let Ok(n) = stream.read(&mut buf) {
+            if n == 0
+                || tx
+                    .send(String::from_utf8_lossy(&buf[..n]).into_owned())
+                    .is_err()
+            {
+                return;
+            }
+        }
+    });
+    let r = c
+        .post(api.url("/v1/events"))
+        .json(&json!({"ground_motions": ["example-viaduct-record"], "origin_time": "2026-12-18T00:00:00Z"}))
+        .send()
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 202);
+    let id = r.json::<Value>().unwrap()["id"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    let start = Instant::now();
+    let mut seen = String::new();
+    while !seen.contains("event: event.assessed") {
+        let left = Duration::from_secs(30).saturating_sub(start.elapsed());
+        match rx.recv_timeout(left) {
+            Ok(text) => seen.push_str(&text),
+            Err(_) => panic!("no event.assessed on the API process's stream in 30 s: {seen}"),
+        }
+    }
+    assert!(seen.contains(&id), "{seen}");
+    drop(worker);
+    drop(api);
+}

@@ -183,7 +183,8 @@ struct ScaleOutArgs {
     /// 1000 shards). Set by the API processes.
     #[arg(long, env = "QUAKEDRIVE_SHARD_RUNS", default_value_t = 0)]
     shard_runs: usize,
-    /// Seconds between an idle worker's looks for work when no notification came.
+    /// Seconds between an idle worker's looks for work, and an open event stream's reads
+    /// of its feed, when no notification came.
     #[arg(long, env = "QUAKEDRIVE_POLL_S", default_value_t = 2.0)]
     poll_s: f64,
     /// Connections to PostgreSQL this process may hold (default 16), plus one that

@@ -189,7 +189,10 @@ async fn open(
     tokio::spawn(async move {
         let mut changes = shared.changes.subscribe();
         let mut seq = after;
-        let mut tick = tokio::time::interval(Duration::from_millis(500));
+        // A new entry is announced (`changes`: this process's writes, and every other
+        // process's through the database's notifications); the slow poll covers a lost
+        // notification, as the workers' does.
+        let mut tick = tokio::time::interval(shared.identity.poll);
         tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
         loop {
             if expires_s.is_some_and(|e| now_s() > e) {

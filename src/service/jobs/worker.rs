@@ -69,7 +69,8 @@ pub struct WorkerIdentity {
     /// Attempts of a shard that stored no new run after which a lost worker or a store
     /// failure fails its job.
     pub max_attempts: i64,
-    /// Idle workers look for work this often even without a notification.
+    /// Idle workers look for work, and open event streams read their feed, this often
+    /// even without a notification.
     pub poll: Duration,
     /// The solver threads it runs jobs on (shown in the `workers` table).
     pub solver_threads: usize,

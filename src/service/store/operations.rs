@@ -312,6 +312,14 @@ impl Store {
         .await?;
         self.notify(&mut *tx, crate::service::webhooks::CHANNEL, "")
             .await?;
+        // Every process's event streams read their feed when a job changes: the new
+        // entry reaches them now, not at their next slow poll.
+        self.notify(
+            &mut *tx,
+            crate::service::jobs::queue::channel::CHANGE,
+            event,
+        )
+        .await?;
         tx.commit().await?;
         Ok(true)
     }
