@@ -309,16 +309,11 @@ fn an_events_risk_map_of_a_bridge_marks_its_vehicles_and_supports() {
         .send()
         .unwrap();
     assert_eq!(r.status().as_u16(), 200);
-    let r = c
-        .post(s.url("/v1/events"))
-        .json(&json!({"ground_motions": ["example-viaduct-record"], "origin_time": "2026-12-18T05:46:52+09:00"}))
-        .send()
-        .unwrap();
-    assert_eq!(r.status().as_u16(), 202);
-    let id = r.json::<Value>().unwrap()["id"]
-        .as_str()
-        .unwrap()
-        .to_owned();
+    let id = common::post_event(
+        &c,
+        &s,
+        &json!({"ground_motions": ["example-viaduct-record"], "origin_time": "2026-12-18T05:46:52+09:00"}),
+    );
     let start = Instant::now();
     while get_json(&c, &s, format!("/v1/events/{id}"))["event"]["state"] != "succeeded" {
         assert!(

@@ -521,16 +521,11 @@ fn an_event_is_delivered_once_per_subscription_through_a_worker_kill() {
     // after the kill; if it had just finished, the event is delivered all the same and
     // the next try posts another.
     for try_ in 0..3 {
-        let r = c
-            .post(api.url("/v1/events"))
-            .json(&json!({"ground_motions": ["example-viaduct-record"], "origin_time": "2026-12-18T00:00:00Z", "measures": "whole_run"}))
-            .send()
-            .unwrap();
-        assert_eq!(r.status().as_u16(), 202);
-        let id = r.json::<Value>().unwrap()["id"]
-            .as_str()
-            .unwrap()
-            .to_owned();
+        let id = common::post_event(
+            &c,
+            &api,
+            &json!({"ground_motions": ["example-viaduct-record"], "origin_time": "2026-12-18T00:00:00Z", "measures": "whole_run"}),
+        );
         let start = Instant::now();
         let pid = loop {
             if let Some(pid) = holder(&db, &id) {
@@ -607,16 +602,11 @@ fn an_event_reaches_a_stream_on_another_process_at_once() {
             }
         }
     });
-    let r = c
-        .post(api.url("/v1/events"))
-        .json(&json!({"ground_motions": ["example-viaduct-record"], "origin_time": "2026-12-18T00:00:00Z"}))
-        .send()
-        .unwrap();
-    assert_eq!(r.status().as_u16(), 202);
-    let id = r.json::<Value>().unwrap()["id"]
-        .as_str()
-        .unwrap()
-        .to_owned();
+    let id = common::post_event(
+        &c,
+        &api,
+        &json!({"ground_motions": ["example-viaduct-record"], "origin_time": "2026-12-18T00:00:00Z"}),
+    );
     let start = Instant::now();
     let mut seen = String::new();
     while !seen.contains("event: event.assessed") {

@@ -255,6 +255,15 @@ pub fn assert_problem(r: reqwest::blocking::Response, status: u16, says: &str) -
     problem
 }
 
+/// Posts the event `body` to `s` (202 asserted); its id.
+pub fn post_event(c: &Client, s: &Server, body: &Value) -> String {
+    let r = c.post(s.url("/v1/events")).json(body).send().unwrap();
+    let status = r.status().as_u16();
+    let answer: Value = r.json().unwrap_or(Value::Null);
+    assert_eq!(status, 202, "{answer}");
+    answer["id"].as_str().unwrap().to_owned()
+}
+
 pub fn client() -> Client {
     Client::builder()
         .timeout(Duration::from_secs(30))
