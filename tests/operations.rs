@@ -639,9 +639,7 @@ fn an_event_posted_by_mistake_is_cancelled_and_its_links_answer() {
     // An event that has ended cannot be cancelled.
     let s = Server::start(&db, &[]);
     let body = json!({"ground_motions": ["example-viaduct-record"], "origin_time": "2026-12-18T00:00:00Z"});
-    let (code, job) = post(&c, &s, "/v1/events", &body);
-    assert_eq!(code, 202, "{job}");
-    let id = job["id"].as_str().unwrap().to_owned();
+    let id = common::post_event(&c, &s, &body);
     wait_event(&c, &s, &id);
     let r = c
         .post(s.url(&format!("/v1/events/{id}/cancel")))
@@ -664,9 +662,7 @@ fn an_event_runs_the_papers_sweeps_when_asked() {
     assert_eq!(code, 200, "{t}");
     let body = json!({"ground_motions": ["example-viaduct-record"],
         "origin_time": "2026-12-18T00:00:00Z", "sweeps": "speed_sweep"});
-    let (code, job) = post(&c, &s, "/v1/events", &body);
-    assert_eq!(code, 202, "{job}");
-    let id = job["id"].as_str().unwrap().to_owned();
+    let id = common::post_event(&c, &s, &body);
     let event = wait_event(&c, &s, &id);
     let outcome = &event["bridges"][0]["outcome"];
     assert_eq!(outcome["state"], "assessed", "{event}");
@@ -745,9 +741,7 @@ fn an_event_runs_the_papers_sweeps_when_asked() {
 
     // Without sweeps: the plot says how to ask for them.
     let body = json!({"ground_motions": ["example-viaduct-record"], "origin_time": "2026-12-18T00:00:00Z"});
-    let (code, plain) = post(&c, &s, "/v1/events", &body);
-    assert_eq!(code, 202, "{plain}");
-    let plain = plain["id"].as_str().unwrap().to_owned();
+    let plain = common::post_event(&c, &s, &body);
     wait_event(&c, &s, &plain);
     let r = c
         .get(s.url(&format!(

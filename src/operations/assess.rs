@@ -262,15 +262,13 @@ pub fn assess(
             .total_cmp(&b.margin_m)
             .then_with(|| a.label.cmp(&b.label))
     });
-    let started = Instant::now();
-    let sweeps = match case.sweeps {
-        Some(which) => sweep_curves(which, &field, case.lane_width_m, solver, level, stop)?,
-        None => Vec::new(),
-    };
-    let sweeps_s = if case.sweeps.is_some() {
-        started.elapsed().as_secs_f64()
-    } else {
-        0.0
+    let (sweeps, sweeps_s) = match case.sweeps {
+        Some(which) => {
+            let started = Instant::now();
+            let curves = sweep_curves(which, &field, case.lane_width_m, solver, level, stop)?;
+            (curves, started.elapsed().as_secs_f64())
+        }
+        None => (Vec::new(), 0.0),
     };
     Ok(Assessed {
         sections: risks,
@@ -515,5 +513,15 @@ mod tests {
             mid.measures.max_lateral_displacement_m,
         );
         assert!(mid.measures.max_lateral_displacement_m > 0.0);
+        // From the last node the bus leaves the deck at once: a sweep run goes on to its
+        // window's end on the road (as a study's does), it does not end there.
+        let last = bus_origin.last().unwrap();
+        check(
+            Preset::Bus,
+            last.x,
+            20.0,
+            last.measures.max_lateral_displacement_m,
+        );
+        assert!(last.measures.max_lateral_displacement_m > 0.01, "{last:?}");
     }
 }
